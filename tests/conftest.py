@@ -1,0 +1,36 @@
+"""Shared fixtures: the default problem, a compiled batch evaluator and random feasible designs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cfb_pin.evaluator import BatchEvaluator
+from cfb_pin.problem import Problem
+
+
+@pytest.fixture(scope="session")
+def problem() -> Problem:
+    return Problem()
+
+
+@pytest.fixture(scope="session")
+def batch_evaluator(problem) -> BatchEvaluator:
+    with BatchEvaluator(problem) as evaluator:
+        yield evaluator
+
+
+def random_designs(n: int, seed: int, problem: Problem | None = None) -> np.ndarray:
+    """n designs drawn uniformly in the problem's bounds."""
+    problem = Problem() if problem is None else problem
+    lower, upper = problem.bounds.as_arrays()
+    return lower + (upper - lower) * np.random.default_rng(seed).random((n, lower.size))
+
+
+@pytest.fixture(scope="session")
+def feasible_designs(batch_evaluator) -> np.ndarray:
+    """20 random feasible designs (rejection sampling in the default bounds, seed 1)."""
+    candidates = random_designs(4000, seed=1)
+    feasible = candidates[batch_evaluator.evaluate(candidates)["feasible"]]
+    assert len(feasible) >= 20
+    return feasible[:20]
