@@ -141,7 +141,10 @@ def design_metrics(x, weights, params, flexions, full: bool = False):
     com = ca.vertcat(row["com_x"], row["com_y"])
     installed_parts = components(pose(0, x, install), x, _param(params, "density"))
     com0 = centre_of_mass(installed_parts)
-    offsets = ca.sqrt(ca.fmax(ca.sum1((com - ca.repmat(com0, 1, samples)) ** 2), 0))
+    squared_offsets = ca.sum1((com - ca.repmat(com0, 1, samples)) ** 2)
+    # if_else (not sqrt(fmax(., 0))): same values, but finite derivatives where the offset is zero
+    # (the sample at the installed pose), so IPOPT gets exact gradients and Hessians of J.
+    offsets = ca.if_else(squared_offsets > 0, ca.sqrt(squared_offsets), 0)
     d_g = ca.sum2(offsets) / samples
     inertia_term = i_mean / _param(params, "inertia_ref") \
         + _param(params, "com_offset_weight") * d_g / _param(params, "com_offset_ref")
