@@ -507,7 +507,7 @@ class ClosureSolution:
         fixed_residual: Max |error| of the fixed coordinates / flexions at q, rad or m.
         iterations: Newton iterations taken.
         converged: Both residuals <= the tolerance.
-        history: Max |closure residual| before each iteration and at the end, m.
+        history: Max of both residuals before each iteration and at the end (m, rad).
     """
 
     q: np.ndarray
@@ -580,10 +580,10 @@ def solve_closure(loop_model: LoopModel, q0=None, *, fixed: Mapping[str, float] 
         return loop_residual, fixed_residual, jacobian
 
     def size(loop_residual, fixed_residual):
-        return max(np.max(np.abs(loop_residual), initial=0.0), np.max(np.abs(fixed_residual), initial=0.0))
+        return float(max(np.max(np.abs(loop_residual), initial=0.0), np.max(np.abs(fixed_residual), initial=0.0)))
 
     loop_residual, fixed_residual, jacobian = evaluate(q, True)
-    history = [float(np.max(np.abs(loop_residual), initial=0.0))]
+    history = [size(loop_residual, fixed_residual)]
     iterations = 0
     while size(loop_residual, fixed_residual) > tolerance and iterations < max_iterations:
         iterations += 1
@@ -601,7 +601,7 @@ def solve_closure(loop_model: LoopModel, q0=None, *, fixed: Mapping[str, float] 
             break  # no progress possible (machine precision reached, or a singular configuration)
         q = trial
         loop_residual, fixed_residual, jacobian = evaluate(q, True)
-        history.append(float(np.max(np.abs(loop_residual), initial=0.0)))
+        history.append(size(loop_residual, fixed_residual))
     loop_size = float(np.max(np.abs(loop_residual), initial=0.0))
     fixed_size = float(np.max(np.abs(fixed_residual), initial=0.0))
     converged = loop_size <= tolerance and fixed_size <= tolerance
