@@ -437,7 +437,8 @@ def _residual_and_jacobian(loop_model: LoopModel, data: pin.Data, cdatas, q: np.
 
     Point loops: p1 - p2 in world axes (3 rows). Welds: p1 - p2 and log3(R1 R2^T) (6 rows). With the
     LOCAL_WORLD_ALIGNED reference frame, Pinocchio's constraint Jacobian is the derivative of these
-    residuals (exactly for points, to first order in the rotation error for welds).
+    residuals: everywhere for point loops, and at closed configurations for welds (elsewhere it differs by
+    terms of the order of the gap, which keeps Newton's convergence quadratic).
     """
     model = loop_model.model
     if with_jacobian:
