@@ -67,7 +67,6 @@ __all__ = [
     "branch_urdf",
     "actuator_urdf",
     "write_urdfs",
-    "spatial_inertia_parts",
 ]
 
 BRANCH_FILE = "cfb_cte.urdf"
@@ -212,11 +211,6 @@ def installed_branch(design: Design, material: Material | None = None) -> Instal
     }
     return InstalledBranch(design=design, theta0=design.theta0, phi0=phi0, psi0=psi0,
                            rest_length=float(inst.spring_length), inertias=inertias, gear=(pitch, outer, hole))
-
-
-def spatial_inertia_parts(design: Design, material: Material | None = None) -> dict[str, BodyInertia]:
-    """SI inertia of the four branch links in their link frames (what the URDF writes), by link suffix."""
-    return dict(installed_branch(design, material).inertias)
 
 
 @dataclass(frozen=True)

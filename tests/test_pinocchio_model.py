@@ -178,6 +178,16 @@ def test_massless_moving_link_is_refused():
         load_model(text)
 
 
+def test_loop_joint_ends_may_be_given_in_either_order(branch):
+    def swap(root):
+        loop = root.find("loop_joint")
+        first, second = loop.find("link1"), loop.find("link2")
+        first.tag, second.tag = "link2", "link1"
+    swapped = load_model(_edit(branch_urdf(TABLE_II), swap))
+    assert swapped.four_bars[0].input_joint == "hinge_O" and swapped.four_bars[0].rocker_joint == "hinge_E"
+    np.testing.assert_allclose(solve_branch(swapped, 0.6).q, solve_branch(branch, 0.6).q, atol=1e-13)
+
+
 def test_tree_without_loops_loads_when_allowed():
     text = _edit(branch_urdf(TABLE_II), _remove("loop_joint"))
     model = load_model(text, require_four_bar=False)
@@ -344,7 +354,7 @@ def test_mass_com_and_equivalent_inertia_equal_the_structure_model(designs):
     """Pinocchio (ccrba + the root link) from the URDF equals the five-component model to 1e-9 relative."""
     for design in designs:
         loop_model = load_model(branch_urdf(design))
-        flexions = FLEXIONS if design is TABLE_II else FLEXIONS[::8]
+        flexions = FLEXIONS
         expected, _ = _closed_form(design, flexions)
         for solution, values in zip(sweep_branch(loop_model, flexions), expected):
             props = mass_properties(loop_model, solution.q)
