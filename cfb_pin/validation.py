@@ -13,7 +13,7 @@ Simulation quantities are SI; reports give angles in rad and torques in N mm.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -45,6 +45,8 @@ __all__ = [
     "energy_check",
     "ConvergenceReport",
     "step_halving",
+    "ValidationReport",
+    "validate_design",
 ]
 
 #: Joints of the carriers (prescribed) and of the output (free), as named by :mod:`cfb_pin.urdf`.
@@ -427,3 +429,93 @@ def step_halving(actuator: ActuatorModel, condition: Condition, settings: Simula
     a = coarse.q[np.isin(np.round(coarse.time, 12), common), qi]
     b = fine.q[np.isin(np.round(fine.time, 12), common), qi]
     return ConvergenceReport(condition.name, settings.time_step, float(np.max(np.abs(a - b))))
+
+
+@dataclass(frozen=True)
+class ValidationReport:
+    """Everything the multibody validation of one design found.
+
+    Attributes:
+        design: The design.
+        layout: The actuator file choices (output disc, Oldham parts, damping).
+        settings: Integration settings of the Pinocchio runs.
+        conditions: One report per input condition.
+        sweep: The quasi-static branch sweep (None if skipped).
+        energy: The energy check (None if skipped).
+        convergence: Step-halving checks (empty if skipped).
+    """
+
+    design: Design
+    layout: ActuatorLayout
+    settings: SimulationSettings
+    conditions: tuple
+    sweep: SweepReport | None = None
+    energy: EnergyReport | None = None
+    convergence: tuple = ()
+
+    def condition(self, name: str) -> ConditionReport:
+        """The report of a condition by name."""
+        for report in self.conditions:
+            if report.name == name:
+                return report
+        raise KeyError(f"no condition '{name}'; have {[r.name for r in self.conditions]}")
+
+    def to_dict(self, series: bool = True) -> dict:
+        """JSON-ready results (time series included when ``series``)."""
+        return {
+            "design": self.design.to_dict(),
+            "layout": {k: getattr(self.layout, k) for k in self.layout.__dataclass_fields__},
+            "settings": {k: getattr(self.settings, k) for k in self.settings.__dataclass_fields__},
+            "gravity": [0.0, 0.0, 0.0],
+            "conditions": {r.name: (r.to_dict() if series else {"summary": r.summary(), "condition": r.condition})
+                           for r in self.conditions},
+            "sweep": None if self.sweep is None else (self.sweep.to_dict() if series
+                                                      else {"summary": self.sweep.summary()}),
+            "energy": None if self.energy is None else self.energy.summary(),
+            "convergence": {c.name: {"time_step_s": c.time_step, "max_difference_rad": c.max_difference}
+                            for c in self.convergence},
+        }
+
+
+def validate_design(design: Design, conditions=None, *, layout: ActuatorLayout | None = None,
+                    settings: SimulationSettings | None = None, sweep: bool = True, energy: bool = True,
+                    convergence: bool = False, workspace: Workspace = PAPER_WORKSPACE,
+                    target: Target = PAPER_TARGET, progress=None) -> ValidationReport:
+    """Run the conditions (default: the paper's three), the sweep, the energy check and optionally step halving.
+
+    Args:
+        design: Branch design.
+        conditions: Input conditions (default :func:`cfb_pin.conditions.default_conditions`).
+        layout: Actuator file choices.
+        settings: Integration settings.
+        sweep: Run the quasi-static sweep over ``workspace``.
+        energy: Run the energy check.
+        convergence: Re-run every condition at half the step and compare.
+        workspace: Flexion samples of the sweep.
+        target: Target torque the sweep's RMSE refers to.
+        progress: Optional callable receiving one-line progress messages.
+    """
+    say = progress or (lambda message: None)
+    layout = ActuatorLayout() if layout is None else layout
+    settings = SimulationSettings() if settings is None else settings
+    conditions = default_conditions() if conditions is None else tuple(conditions)
+    actuator = actuator_model(design, layout)
+    reports = []
+    for condition in conditions:
+        say(f"condition '{condition.name}' ({condition.duration:g} s at a {settings.time_step:g} s step)")
+        reports.append(simulate_condition(actuator, condition, settings))
+    checks = []
+    if convergence:
+        for condition in conditions:
+            say(f"step halving of '{condition.name}'")
+            checks.append(step_halving(actuator, condition, settings))
+    sweep_report = None
+    if sweep:
+        say(f"quasi-static sweep ({workspace.samples} flexions)")
+        sweep_report = quasi_static_sweep(design, workspace, target)
+    energy_report = None
+    if energy:
+        say("energy check (no damping, carriers held)")
+        energy_report = energy_check(design, layout=layout, settings=settings)
+    return ValidationReport(design=design, layout=layout, settings=settings, conditions=tuple(reports),
+                            sweep=sweep_report, energy=energy_report, convergence=tuple(checks))
