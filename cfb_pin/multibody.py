@@ -588,20 +588,27 @@ def simulate(system: ConstrainedSystem, q0, v0, duration: float, *, prescribed: 
     steps = max(1, int(math.ceil(duration / h - 1e-9)))
     every = settings.record_every
 
-    def applied_force(t):
-        if not applied:
-            return None
-        tau = np.zeros(nv)
-        for name, history in applied.items():
-            tau[applied_index[name]] += float(np.asarray(history.evaluate(t)[0]))
-        return tau
+    cache: dict = {}
+
+    def inputs(t):
+        """(prescribed positions, velocities, accelerations, applied force) at t, evaluated once per time."""
+        if t not in cache:
+            if len(cache) > 3:
+                cache.clear()
+            tau = None
+            if applied:
+                tau = np.zeros(nv)
+                for name, history in applied.items():
+                    tau[applied_index[name]] += float(np.asarray(history.evaluate(t)[0]))
+            cache[t] = _evaluate_prescribed(prescribed, t) + (tau,)
+        return cache[t]
 
     def derivative(t, q, v):
-        _, _, acc = _evaluate_prescribed(prescribed, t)
-        return system.accelerations(q, v, acc, joints, applied_force(t))
+        _, _, acc, tau = inputs(t)
+        return system.accelerations(q, v, acc, joints, tau)
 
     def project(t, q, v):
-        pos, vel, _ = _evaluate_prescribed(prescribed, t)
+        pos, vel, _, _ = inputs(t)
         q = system.project_configuration(q, dict(zip(joints, pos)), tolerance=settings.position_tolerance,
                                          max_iterations=settings.max_projection_iterations)
         return q, system.project_velocity(q, v, vel, joints, kinematics_current=True)
@@ -625,19 +632,20 @@ def simulate(system: ConstrainedSystem, q0, v0, duration: float, *, prescribed: 
     record(t, q, v, k1)
     for step in range(1, steps + 1):
         # Classical RK4 on (q, v); stage configurations via pin.integrate (exact for revolute/prismatic).
+        t_half, t_next = t + 0.5 * h, step * h
         a1 = k1.a
         q2 = pin.integrate(model, q, 0.5 * h * v)
         v2 = v + 0.5 * h * a1
-        a2 = derivative(t + 0.5 * h, q2, v2).a
+        a2 = derivative(t_half, q2, v2).a
         q3 = pin.integrate(model, q, 0.5 * h * v2)
         v3 = v + 0.5 * h * a2
-        a3 = derivative(t + 0.5 * h, q3, v3).a
+        a3 = derivative(t_half, q3, v3).a
         q4 = pin.integrate(model, q, h * v3)
         v4 = v + h * a3
-        a4 = derivative(t + h, q4, v4).a
+        a4 = derivative(t_next, q4, v4).a
         q = pin.integrate(model, q, h / 6.0 * (v + 2 * v2 + 2 * v3 + v4))
         v = v + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
-        t = step * h
+        t = t_next
         q, v = project(t, q, v)
         k1 = derivative(t, q, v)
         if step % every == 0 or step == steps:

@@ -306,19 +306,39 @@ def test_energy_check_short_run():
     assert report.max_loop_gap < 1e-9
 
 
+@pytest.fixture(scope="module")
+def table2_reports(actuator):
+    """The three default conditions (1 s ramps, 0.5 s hold) at the default step: ~6 s."""
+    return {c.name: simulate_condition(actuator, c) for c in default_conditions()}
+
+
+def test_table2_conditions_reach_the_paper_final_angles(table2_reports):
+    for name, report in table2_reports.items():
+        assert report.loop_gap.max() < 1e-9 and report.loop_angle_gap.max() < 1e-9
+        # The reference ends exactly at the paper's final q; the multibody output is still ringing slightly.
+        assert report.q_reference[-1] == pytest.approx(report.paper["final_q"], abs=1e-12)
+        assert report.final_q == pytest.approx(report.paper["final_q"], abs=1e-3)
+    assert np.abs(table2_reports["opposite"].q).max() < 1e-12  # symmetry, to numerical precision
+
+
+def test_table2_errors_are_dynamic_lag(table2_reports, actuator):
+    # Behind the reference while the carriers accelerate forwards (u1 and the output move +).
+    for name in ("single", "same"):
+        report = table2_reports[name]
+        early = (report.time > 0.05) & (report.time < 0.45)
+        assert np.all(report.error[early] < 0)
+        assert 0 < report.rmse < report.max_error < 0.05
+    # Without output damping the lag is smaller (what remains is inertia).
+    undamped = actuator_model(TABLE_II, damping=np.zeros(actuator.system.model.nv))
+    same = default_conditions()[2]
+    assert simulate_condition(undamped, same).max_error < 0.8 * table2_reports["same"].max_error
+
+
 @pytest.mark.slow
-def test_table2_default_conditions_full():
+def test_table2_step_halving_full():
     actuator = actuator_model(TABLE_II)
     for condition in default_conditions():
-        report = simulate_condition(actuator, condition)
-        assert report.loop_gap.max() < 1e-9
-        assert report.final_q == pytest.approx(report.paper["final_q"], abs=1e-3)
-        if condition.name == "opposite":
-            assert np.abs(report.q).max() < 1e-12
-        convergence = step_halving(actuator, condition)
-        assert convergence.max_difference < 1e-8
-
-
+        assert step_halving(actuator, condition).max_difference < 1e-8
 @pytest.mark.slow
 def test_energy_check_full_run():
     report = energy_check(TABLE_II)
