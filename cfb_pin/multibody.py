@@ -502,7 +502,7 @@ class ConstrainedSystem:
         return _null_space(A, self.model.nv)
 
     # ------------------------------------------------------------------ statics
-    def holding_force(self, q, direction) -> StaticsResult:
+    def holding_force(self, q, direction, held: Sequence[str] = ()) -> StaticsResult:
         """Generalized force on a held coordinate s that keeps the springs in equilibrium at ``q``.
 
         Solves dU/dq = J^T lam + tau ds/dq in least squares (Lagrange-multiplier statics), where
@@ -512,10 +512,12 @@ class ConstrainedSystem:
         Args:
             q: A closed configuration (nq,).
             direction: ds/dq, the gradient of the held coordinate (nv,).
+            held: Joints also held fixed (their selection rows join J; their multipliers are the torques
+                that hold them, at the end of ``multipliers``).
         """
         self._update_kinematics(q)
         gradient = -self._spring_generalized_force()
-        J = self._loop_jacobian()
+        J = np.vstack([self._loop_jacobian(), self._selection(held)])
         direction = np.asarray(direction, dtype=float).reshape(-1)
         A = np.column_stack([J.T, direction])
         solution = np.linalg.lstsq(A, gradient, rcond=None)[0]

@@ -117,6 +117,12 @@ def format_table(report, mujoco=None) -> str:
         if mujoco:
             line += f" {mujoco[r.name][1]['max_abs_difference']:>12.2g}" if r.name in mujoco else f" {'-':>12}"
         lines.append(line)
+    for r in report.conditions:
+        if r.dynamics is not None:
+            d = r.dynamics
+            lines.append(f"  {r.name}: output linearised at the end (carriers held): I_eff {d.inertia:.3g} kg m^2, "
+                         f"K_q {d.stiffness:.4g} N mm/rad (analytic {d.analytic_stiffness:.4g}), "
+                         f"f_n {d.natural_frequency:.3g} Hz, damping ratio {d.damping_ratio:.3g}")
     if report.convergence:
         worst = max(c.max_difference for c in report.convergence)
         lines.append(f"step halving ({report.settings.time_step:g} s -> {report.settings.time_step / 2:g} s): "

@@ -36,6 +36,8 @@ __all__ = [
     "actuator_model",
     "BranchModel",
     "branch_model",
+    "OutputDynamics",
+    "output_dynamics",
     "ConditionReport",
     "run_condition",
     "simulate_condition",
@@ -110,6 +112,63 @@ def actuator_model(design: Design, layout: ActuatorLayout | None = None, *, damp
 
 
 @dataclass(frozen=True)
+class OutputDynamics:
+    """The output's linearised dynamics with the carriers held, from the multibody model.
+
+    Attributes:
+        u1, u2: Carrier angles, rad.
+        q: Output angle it is linearised about, rad.
+        inertia: Effective inertia of everything that moves when q moves (output disc, Oldham parts and the
+            branch links, through the closures), n^T M n with n the constraint null space scaled to dq = 1,
+            kg m^2.
+        stiffness: dtau/dq of the multibody holding torque on the output (constraint statics), N mm/rad.
+        analytic_stiffness: K_q = K_B(d1) + K_B(d2) of the closed-form model, N mm/rad (reference).
+        damping: n^T C n, N m s/rad.
+        natural_frequency: sqrt(K / I) / (2 pi), Hz.
+        damping_ratio: c / (2 sqrt(K I)).
+    """
+
+    u1: float
+    u2: float
+    q: float
+    inertia: float
+    stiffness: float
+    analytic_stiffness: float
+    damping: float
+    natural_frequency: float
+    damping_ratio: float
+
+
+def output_dynamics(actuator: ActuatorModel, u1: float, u2: float, q_out: float | None = None) -> OutputDynamics:
+    """Linearise the output about (u1, u2, q_out) with the carriers held (default q_out: the reference equilibrium)."""
+    from .actuator import equilibrium, output_stiffness
+
+    system = actuator.system
+    q_out = float(equilibrium(actuator.design, u1, u2)) if q_out is None else float(q_out)
+    out = system.velocity_index(OUTPUT_JOINT)
+    direction = np.zeros(system.model.nv)
+    direction[out] = 1.0
+
+    def holding(angle):
+        q = actuator.closed_configuration(u1, u2, angle)
+        return system.holding_force(q, direction, held=CARRIER_JOINTS).holding_force
+
+    h = 1e-5
+    stiffness = (holding(q_out + h) - holding(q_out - h)) / (2 * h)  # N m/rad
+    q = actuator.closed_configuration(u1, u2, q_out)
+    n = system.null_space(q, CARRIER_JOINTS)[:, 0]
+    n = n / n[out]
+    mass = pin.crba(system.model, system.data, q)
+    mass = np.triu(mass) + np.triu(mass, 1).T
+    inertia = float(n @ mass @ n)
+    damping = float(n @ (system.damping * n))
+    return OutputDynamics(u1=float(u1), u2=float(u2), q=q_out, inertia=inertia, stiffness=nm_to_nmm(stiffness),
+                          analytic_stiffness=float(output_stiffness(actuator.design, u1, u2, q_out)),
+                          damping=damping, natural_frequency=math.sqrt(stiffness / inertia) / (2 * math.pi),
+                          damping_ratio=damping / (2 * math.sqrt(stiffness * inertia)))
+
+
+@dataclass(frozen=True)
 class ConditionReport:
     """Multibody response to one input condition, beside the analytic reference.
 
@@ -131,6 +190,7 @@ class ConditionReport:
         time_step: RK4 step, s.
         wall_time: Integration wall time, s.
         paper: The paper's final q / RMSE / max error for this condition, if it is a default condition.
+        dynamics: The output's linearised dynamics at the final carrier angles (what sets the lag).
     """
 
     name: str
@@ -153,6 +213,7 @@ class ConditionReport:
     time_step: float
     wall_time: float
     paper: dict | None = None
+    dynamics: OutputDynamics | None = None
 
     @property
     def error(self) -> np.ndarray:
@@ -171,7 +232,8 @@ class ConditionReport:
                 "max_loop_angle_gap_rad": float(np.max(self.loop_angle_gap)),
                 "max_abs_output_torque_nmm": float(np.max(np.abs(self.output_torque))),
                 "time_step_s": self.time_step, "wall_time_s": self.wall_time,
-                "simulated_seconds_per_wall_second": self.simulated_per_wall_second, "paper": self.paper}
+                "simulated_seconds_per_wall_second": self.simulated_per_wall_second, "paper": self.paper,
+                "output_dynamics": None if self.dynamics is None else vars(self.dynamics)}
 
     def to_dict(self) -> dict:
         """Summary, condition and time series (JSON-ready)."""
@@ -234,7 +296,8 @@ def simulate_condition(actuator: ActuatorModel, condition: Condition,
         carrier_torque=nm_to_nmm(result.prescribed_force), loop_gap=result.loop_gap,
         loop_angle_gap=result.loop_angle_gap, final_q=float(q[-1]), rmse=float(np.sqrt(np.mean(error**2))),
         max_error=float(np.max(np.abs(error))), time_step=result.time_step, wall_time=result.wall_time,
-        paper=(vars(PAPER_RESPONSES[condition.name]) if condition.name in PAPER_RESPONSES else None))
+        paper=(vars(PAPER_RESPONSES[condition.name]) if condition.name in PAPER_RESPONSES else None),
+        dynamics=output_dynamics(actuator, float(u1[-1]), float(u2[-1]), float(reference.q[-1])))
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ from cfb_pin.exceptions import ConfigError
 from cfb_pin.multibody import ConstrainedSystem, LinearSpring, SimulationSettings, simulate
 from cfb_pin.units import nm_to_nmm
 from cfb_pin.validation import (
-    CARRIER_JOINTS, OUTPUT_JOINT, actuator_model, branch_model, energy_check, quasi_static_sweep, run_condition,
+    CARRIER_JOINTS, OUTPUT_JOINT, actuator_model, branch_model, energy_check, output_dynamics, quasi_static_sweep,
     simulate_condition, step_halving,
 )
 
@@ -251,6 +251,14 @@ def test_holding_the_actuator_balances_the_analytic_branch_torques(actuator):
         t1, t2 = curve.torque(np.array([d1, d2]))
         # Carrier 1 holds +tau_B(d1), carrier 2 holds -tau_B(d2), the output holds -tau_q.
         assert drive == pytest.approx([t1, -t2, -float(output_torque(TABLE_II, u1, u2, q_out))], abs=1e-8)
+
+
+def test_multibody_output_stiffness_equals_the_analytic_k_q(actuator):
+    for u1, u2 in ((0.0, 0.0), (0.697, 0.0), (0.5, -0.5), (1.2, 0.3)):
+        dynamics = output_dynamics(actuator, u1, u2)
+        assert dynamics.stiffness == pytest.approx(dynamics.analytic_stiffness, rel=1e-7)
+        assert dynamics.inertia > actuator.system.model.inertias[actuator.system.model.getJointId("output")].inertia[2, 2]
+        assert 0 < dynamics.damping_ratio < 0.2  # light damping by default
 
 
 def short_conditions():
