@@ -191,7 +191,8 @@ class ConstrainedSystem:
         model: The kinematic tree (copied; gravity is set from ``gravity``).
         constraint_models: Loop closures, ``CONTACT_3D`` or ``CONTACT_6D`` RigidConstraintModels on ``model``.
         springs: Linear springs between frames of ``model``.
-        damping: Viscous damping per velocity coordinate (nv,), N m s/rad or N s/m; default ``model.damping``.
+        damping: Viscous damping per velocity coordinate, (nv,) or one value for all, N m s/rad or N s/m;
+            default ``model.damping`` (read from the URDF's ``<dynamics damping>``).
         gravity: Gravity vector, m/s^2 (default zero: the actuator lies in a horizontal plane).
 
     Raises:
@@ -205,7 +206,10 @@ class ConstrainedSystem:
         self.springs = tuple(springs)
         self.constraint_models = tuple(pin.RigidConstraintModel(c) for c in constraint_models)
         nv = self.model.nv
-        damping = np.array(self.model.damping if damping is None else damping, dtype=float).reshape(-1)
+        damping = np.array(self.model.damping if damping is None else damping, dtype=float)
+        if damping.ndim == 0:
+            damping = np.full(nv, float(damping))
+        damping = damping.reshape(-1)
         if damping.shape != (nv,) or not np.all(np.isfinite(damping)) or np.any(damping < 0):
             raise ConfigError(f"damping must be {nv} finite values >= 0 (one per velocity coordinate), got "
                               f"{damping!r}", key="damping", value=damping)

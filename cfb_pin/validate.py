@@ -110,7 +110,7 @@ def format_table(report, mujoco=None) -> str:
              f" {'loop gap m':>10} {'sim s/s':>8}" + (f" {'|MJ-pin| rad':>12}" if mujoco else "")]
     for r in report.conditions:
         paper = PAPER_RESPONSES.get(r.name)
-        cells = (f"{paper.final_q:>8.4g}", f"{paper.rmse:>9.3g}", f"{paper.max_error:>9.3g}") if paper \
+        cells = (f"{paper.final_q:>8.4f}", f"{paper.rmse:>9.3g}", f"{paper.max_error:>9.3g}") if paper \
             else (f"{'-':>8}", f"{'-':>9}", f"{'-':>9}")
         line = (f"{r.name:<10} {r.final_q:>10.4f} {cells[0]} {r.rmse:>10.3g} {cells[1]} {r.max_error:>10.3g} "
                 f"{cells[2]} {r.loop_gap.max():>10.2g} {r.simulated_per_wall_second:>8.2f}")

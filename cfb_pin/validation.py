@@ -4,9 +4,11 @@ Builds the package's own URDFs (:mod:`cfb_pin.urdf`), reads them with :mod:`cfb_
 and runs them through the Pinocchio engine of :mod:`cfb_pin.multibody`. The closed-form torque model
 (:mod:`cfb_pin.actuator`) enters only as the reference the results are compared with.
 
-Defaults (all parameters): carriers prescribed exactly; output damping and output inertia from the
-actuator file (:class:`cfb_pin.urdf.ActuatorLayout`: a 3 mm aluminium disc of radius l4 / 2 and
-5e-4 N m s/rad); no gravity (the actuator lies in a horizontal plane); RK4 with a 1e-4 s step.
+Defaults (all parameters): carriers prescribed exactly (rheonomic constraints); output inertia and damping
+from the actuator file (:class:`cfb_pin.urdf.ActuatorLayout`: an aluminium output disc of radius l4 / 2 and
+thickness t, Oldham discs of radius b / 2, output damping 5e-4 N m s/rad, i.e. a damping ratio of ~0.08 for
+the Table II design, whose output sees ~7.5e-5 kg m^2 in all); no gravity (the actuator lies in a
+horizontal plane); RK4 with the step :data:`cfb_pin.multibody.DEFAULT_TIME_STEP` (5e-4 s) and projection.
 Simulation quantities are SI; reports give angles in rad and torques in N mm.
 """
 
@@ -18,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .actuator import branch_curve, reference_response
+from .actuator import branch_curve, equilibrium, output_stiffness, reference_response
 from .conditions import PAPER_RESPONSES, Condition, Constant, default_conditions
 from .design import Design
 from .exceptions import ConfigError
@@ -103,7 +105,8 @@ def actuator_model(design: Design, layout: ActuatorLayout | None = None, *, damp
         design: The branch design.
         layout: Actuator file choices (default :class:`ActuatorLayout`, whose output_damping is the
             output joint's viscous damping, N m s/rad).
-        damping: Override of the per-dof damping vector (nv,), N m s/rad (e.g. zeros for energy checks).
+        damping: Override of the per-dof damping, (nv,) or one value for all dofs, N m s/rad (e.g. 0.0 for
+            energy checks).
     """
     layout = ActuatorLayout() if layout is None else layout
     loop_model = load_model(actuator_urdf(design, layout=layout))
@@ -141,8 +144,6 @@ class OutputDynamics:
 
 def output_dynamics(actuator: ActuatorModel, u1: float, u2: float, q_out: float | None = None) -> OutputDynamics:
     """Linearise the output about (u1, u2, q_out) with the carriers held (default q_out: the reference equilibrium)."""
-    from .actuator import equilibrium, output_stiffness
-
     system = actuator.system
     q_out = float(equilibrium(actuator.design, u1, u2)) if q_out is None else float(q_out)
     out = system.velocity_index(OUTPUT_JOINT)
@@ -445,8 +446,7 @@ def energy_check(design: Design, *, carriers=(0.0, 0.0), output_offset: float = 
         layout: Actuator file choices.
         settings: Integration settings.
     """
-    base = actuator_model(design, layout)
-    actuator = actuator_model(design, layout, damping=np.zeros(base.system.model.nv))
+    actuator = actuator_model(design, layout, damping=0.0)
     u1, u2 = (float(c) for c in carriers)
     q0 = actuator.closed_configuration(u1, u2, 0.5 * (u1 + u2) + float(output_offset))
     v0 = np.zeros(actuator.system.model.nv)

@@ -337,7 +337,7 @@ def test_table2_errors_are_dynamic_lag(table2_reports, actuator):
         assert np.all(report.error[early] < 0)
         assert 0 < report.rmse < report.max_error < 0.05
     # Without output damping the lag is smaller (what remains is inertia).
-    undamped = actuator_model(TABLE_II, damping=np.zeros(actuator.system.model.nv))
+    undamped = actuator_model(TABLE_II, damping=0.0)
     same = default_conditions()[2]
     assert simulate_condition(undamped, same).max_error < 0.8 * table2_reports["same"].max_error
 
