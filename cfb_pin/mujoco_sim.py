@@ -93,7 +93,8 @@ class MujocoResponse:
                 "simulated_seconds_per_wall_second": self.simulated_per_wall_second}
 
 
-def _angle_between(mujoco, R1: np.ndarray, R2: np.ndarray) -> float:
+def _angle_between(R1: np.ndarray, R2: np.ndarray) -> float:
+    """Rotation angle of R1^T R2, rad."""
     cos = (np.trace(R1.T @ R2) - 1.0) / 2.0
     return float(math.acos(max(-1.0, min(1.0, cos))))
 
@@ -162,7 +163,7 @@ def simulate_condition_mujoco(design: Design, condition: Condition, *, layout: A
 
     def record(t):
         gap = max(float(np.linalg.norm(data.site_xpos[a] - data.site_xpos[b])) for a, b in points + welds)
-        angle = max(_angle_between(mujoco, data.site_xmat[a].reshape(3, 3), data.site_xmat[b].reshape(3, 3))
+        angle = max(_angle_between(data.site_xmat[a].reshape(3, 3), data.site_xmat[b].reshape(3, 3))
                     for a, b in welds)
         records["time"].append(t)
         records["u1"].append(float(data.qpos[cq[0]]))
