@@ -22,7 +22,7 @@ from .multibody import DEFAULT_TIME_STEP, SimulationSettings
 from .target import Workspace
 from .urdf import ActuatorLayout
 from .validation import PAPER_SWEEP_RMSE, validate_design
-from .validation_plots import plot_diagnostics, plot_responses, plot_sweep, save_figure
+from .plots import plot_diagnostics, plot_responses, plot_sweep, save_figure
 
 __all__ = ["build_parser", "main", "format_table"]
 

@@ -3,6 +3,8 @@
 from .common import save_figure
 from .mechanism import animate_flexion, branch_points, draw_actuator, draw_branch
 from .model import plot_torque_model
+from .stiffness import plot_stiffness_map, stiffness_map
+from .validation import plot_diagnostics, plot_responses, plot_sweep
 
 __all__ = [
     "save_figure",
@@ -11,4 +13,9 @@ __all__ = [
     "draw_actuator",
     "animate_flexion",
     "plot_torque_model",
+    "plot_stiffness_map",
+    "stiffness_map",
+    "plot_responses",
+    "plot_diagnostics",
+    "plot_sweep",
 ]

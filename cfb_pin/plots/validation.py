@@ -6,9 +6,9 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from .plots.common import new_figure, save_figure
+from .common import new_figure
 
-__all__ = ["CONDITION_TITLES", "plot_responses", "plot_diagnostics", "plot_sweep", "save_figure"]
+__all__ = ["CONDITION_TITLES", "plot_responses", "plot_diagnostics", "plot_sweep"]
 
 #: Panel titles of the paper's figure, by condition name.
 CONDITION_TITLES = {"single": "Single-input", "opposite": "Opposite-input", "same": "Same-input"}
