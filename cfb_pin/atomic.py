@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["json_ready", "write_text_atomic", "write_json_atomic", "read_json"]
+__all__ = ["json_ready", "write_bytes_atomic", "write_text_atomic", "write_json_atomic", "read_json"]
 
 
 def json_ready(value):
@@ -32,14 +32,14 @@ def json_ready(value):
     return value
 
 
-def write_text_atomic(path: "str | os.PathLike", text: str) -> Path:
-    """Write ``text`` to ``path`` through a temporary file in the same folder and an atomic rename."""
+def write_bytes_atomic(path: "str | os.PathLike", data: bytes) -> Path:
+    """Write ``data`` to ``path`` through a temporary file in the same folder and an atomic rename."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
-        with os.fdopen(handle, "w", encoding="utf-8") as stream:
-            stream.write(text)
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(data)
             stream.flush()
             os.fsync(stream.fileno())
         os.replace(temporary, path)
@@ -47,6 +47,11 @@ def write_text_atomic(path: "str | os.PathLike", text: str) -> Path:
         Path(temporary).unlink(missing_ok=True)
         raise
     return path
+
+
+def write_text_atomic(path: "str | os.PathLike", text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically."""
+    return write_bytes_atomic(path, text.encode("utf-8"))
 
 
 def write_json_atomic(path: "str | os.PathLike", data) -> Path:

@@ -22,9 +22,13 @@ does not depend on any penalty scale.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
+import pickle
 import time
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 import numpy as np
 from pymoo.core.algorithm import Algorithm
@@ -37,6 +41,7 @@ from pymoo.operators.mutation.pm import mut_pm
 from pymoo.optimize import minimize
 from pymoo.termination.max_gen import MaximumGenerationTermination
 
+from .atomic import json_ready, write_bytes_atomic
 from .design import PARAMETER_NAMES, Design
 from .evaluator import BatchEvaluator
 from .exceptions import ConfigError
@@ -50,6 +55,7 @@ __all__ = [
     "ArrayGA",
     "StallTermination",
     "make_termination",
+    "checkpoint_fingerprint",
     "run_ga",
 ]
 
@@ -251,13 +257,49 @@ class ArrayGA(Algorithm):
         **kwargs: Passed to pymoo's ``Algorithm`` (``callback``, ...).
     """
 
-    def __init__(self, settings: GASettings | None = None, **kwargs):
+    def __init__(self, settings: GASettings | None = None, *, checkpoint=None, checkpoint_every: int = 100,
+                 fingerprint: str = "", **kwargs):
         super().__init__(**kwargs)
         self.settings = GASettings() if settings is None else settings
+        self.checkpoint = None if checkpoint is None else Path(checkpoint)
+        self.checkpoint_every = _check_int("checkpoint_every", checkpoint_every, 1)
+        self.fingerprint = fingerprint
+        self.resumed_generations = 0
         self.X = self.F = self.G = self.CV = None
         self.n_evaluations = 0
         self.best_history: list[float] = []
         self.violation_history: list[float] = []
+
+    # -- checkpoints -----------------------------------------------------------------------------------
+
+    def _setup(self, problem, **kwargs) -> None:
+        if self.checkpoint is not None and self.checkpoint.exists():
+            try:
+                state = pickle.loads(self.checkpoint.read_bytes())
+            except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ValueError):
+                state = None
+            if isinstance(state, dict) and state.get("fingerprint") == self.fingerprint:
+                self._restore(state)
+
+    def _state(self) -> dict:
+        return {"fingerprint": self.fingerprint, "X": self.X, "F": self.F, "G": self.G, "CV": self.CV,
+                "n_iter": self.n_iter, "n_evaluations": self.n_evaluations, "best_history": self.best_history,
+                "violation_history": self.violation_history, "rng": self.random_state.bit_generator.state,
+                "termination": self.termination}
+
+    def _restore(self, state: dict) -> None:
+        self.X, self.F, self.G, self.CV = state["X"], state["F"], state["G"], state["CV"]
+        self.n_iter, self.n_evaluations = state["n_iter"], state["n_evaluations"]
+        self.best_history, self.violation_history = list(state["best_history"]), list(state["violation_history"])
+        self.random_state.bit_generator.state = state["rng"]
+        self.termination = state["termination"]
+        self.start_time = time.time()
+        self.is_initialized = True
+        self.resumed_generations = self.n_iter - 1
+        self._set_optimum()
+
+    def _save_checkpoint(self) -> None:
+        write_bytes_atomic(self.checkpoint, pickle.dumps(self._state(), protocol=pickle.HIGHEST_PROTOCOL))
 
     # -- pymoo interface -------------------------------------------------------------------------------
 
@@ -287,6 +329,9 @@ class ArrayGA(Algorithm):
         self.termination.update(self)
         self.callback(self)
         self.n_iter += 1
+        if self.checkpoint is not None and (self.n_iter - 1) % self.checkpoint_every == 0 \
+                and not self.termination.has_terminated():
+            self._save_checkpoint()
 
     def result(self):
         """pymoo's Result, with the final population as a pymoo Population."""
@@ -382,22 +427,32 @@ def make_termination(settings: GASettings) -> Termination:
 
 
 class _Progress(Callback):
-    """Feeds a tqdm bar (or any callable) after each generation."""
+    """Feeds a tqdm bar after each generation."""
 
-    def __init__(self, bar, stall: StallTermination):
+    def __init__(self, bar):
         super().__init__()
         self.bar = bar
-        self.stall = stall
 
     def notify(self, algorithm):
         best = algorithm.best_history[-1]
-        self.bar.update(1)
-        self.bar.set_postfix_str(f"J={best:.6g} stall={self.stall.stalled_for}" if math.isfinite(best)
+        stall = algorithm.termination.criteria[1]
+        self.bar.update(algorithm.n_gen - self.bar.n)
+        self.bar.set_postfix_str(f"J={best:.6g} stall={stall.stalled_for}" if math.isfinite(best)
                                  else f"CV={algorithm.violation_history[-1]:.3g}", refresh=False)
 
 
+def checkpoint_fingerprint(problem: Problem, weights, settings: GASettings, seed: int) -> str:
+    """Identifies a GA run; a checkpoint is resumed only into a run with the same fingerprint."""
+    weights = weights if isinstance(weights, Weights) or weights is None else Weights.from_sequence(weights)
+    weights = problem.weights if weights is None else weights
+    text = json.dumps(json_ready({"problem": problem.to_dict(), "weights": weights.as_tuple(),
+                                  "settings": settings.to_dict(), "seed": int(seed)}), sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
 def run_ga(problem: Problem, *, weights=None, settings: GASettings | None = None, seed: int = 0,
-           evaluator: BatchEvaluator | None = None, progress: bool = False, description: str = "GA") -> GAResult:
+           evaluator: BatchEvaluator | None = None, progress: bool = False, description: str = "GA",
+           checkpoint=None, checkpoint_every: int = 100) -> GAResult:
     """Run the genetic search on ``problem``.
 
     Args:
@@ -408,32 +463,37 @@ def run_ga(problem: Problem, *, weights=None, settings: GASettings | None = None
         evaluator: A batch evaluator of ``problem`` to reuse (default: a new one with one thread).
         progress: Show a tqdm progress bar over generations.
         description: Label of the progress bar.
+        checkpoint: Optional file: the GA state is saved there every ``checkpoint_every`` generations,
+            a matching checkpoint found there is resumed (same result as an uninterrupted run), and the
+            file is removed when the search ends.
+        checkpoint_every: Generations between checkpoints.
     """
     settings = GASettings() if settings is None else settings
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ConfigError(f"seed must be a non-negative integer, got {seed!r}", key="seed", value=seed)
     pymoo_problem = DesignProblem(problem, evaluator, weights)
-    termination = make_termination(settings)
-    stall = termination.criteria[1]
+    fingerprint = checkpoint_fingerprint(problem, pymoo_problem.weights, settings, seed) if checkpoint else ""
     bar = None
     callback = None
     if progress:
         from tqdm.auto import tqdm
 
         bar = tqdm(total=settings.generations, desc=description, unit="gen", leave=False, mininterval=0.5)
-        callback = _Progress(bar, stall)
+        callback = _Progress(bar)
+    algorithm = ArrayGA(settings, callback=callback, checkpoint=checkpoint, checkpoint_every=checkpoint_every,
+                        fingerprint=fingerprint)
     start = time.perf_counter()
     try:
-        result = minimize(pymoo_problem, ArrayGA(settings, callback=callback), termination, seed=int(seed),
-                          copy_algorithm=False, copy_termination=False)
+        minimize(pymoo_problem, algorithm, make_termination(settings), seed=int(seed), copy_algorithm=False,
+                 copy_termination=False)
     finally:
         if bar is not None:
             bar.close()
     seconds = time.perf_counter() - start
-    algorithm = result.algorithm
-    x = algorithm.X[0].copy()
-    lower, upper = problem.bounds.as_arrays()
-    x = np.clip(x, lower, upper)
+    if checkpoint is not None:
+        Path(checkpoint).unlink(missing_ok=True)
+    x = np.clip(algorithm.X[0].copy(), *problem.bounds.as_arrays())
+    stall = algorithm.termination.criteria[1]
     stopped_by = "stall" if stall.has_terminated() else "max_generations"
     return GAResult(
         design=Design.from_array(x), x=x, J=float(algorithm.F[0]), violation=float(algorithm.CV[0]),

@@ -17,6 +17,8 @@ from .exceptions import CfbPinError, ConfigError
 
 __all__ = ["build_parser", "main"]
 
+#: GA checkpoint of a single run inside --out (every 100 generations; removed when the GA ends).
+CHECKPOINT_FILE = "ga_checkpoint.pkl"
 DEFAULT_OUT = {"single": Path("results") / "optimize", "scan": Path("results") / "scan"}
 
 
@@ -60,7 +62,8 @@ def build_parser() -> argparse.ArgumentParser:
                              "one IPOPT start)")
     parser.add_argument("--resume", action="store_true",
                         help="continue an interrupted scan in --out (finished combinations are kept; the settings "
-                             "must match); for a single run, reuse a finished results.json with the same settings")
+                             "must match); for a single run, reuse a finished results.json with the same settings or continue "
+                             "the GA from its checkpoint (saved every 100 generations)")
     parser.add_argument("--workers", type=int, metavar="N",
                         help="parallel processes of the scan [default: one per core]")
     parser.add_argument("--no-polish", action="store_true", help="skip IPOPT (GA only)")
@@ -128,10 +131,15 @@ def _single(config, out: Path, resume: bool, progress: bool) -> int:
             _print_comparison(document["metrics"], document["reference"]["metrics"])
             return 0
         print(f"{existing} holds another run; optimizing again")
+    checkpoint = out / CHECKPOINT_FILE
+    if checkpoint.exists() and not resume:
+        checkpoint.unlink()
+    elif checkpoint.exists():
+        print(f"resuming the GA from {checkpoint} if it matches this run")
     start = time.perf_counter()
     with BatchEvaluator(problem, threads=os.cpu_count() or 1) as evaluator:
         run = optimize(problem, ga_settings=config.ga, polish_settings=config.polish, seed=seed, evaluator=evaluator,
-                       progress=progress)
+                       progress=progress, checkpoint=checkpoint)
     elapsed = time.perf_counter() - start
     ga, polished = run.ga, run.polish
     print(f"GA: {ga.generations} generations ({ga.stopped_by}), {ga.evaluations} evaluations, best J = {ga.J:.6g}, "
@@ -177,7 +185,8 @@ def _scan(config, out: Path, resume: bool, progress: bool) -> int:
                           extra=extra, compare=compare, weight_range=weight_range)
     paths += write_scan_outputs(out, result.entries, summary.selection)
     elapsed = time.perf_counter() - start
-    print(f"scan: {len(result.entries)} combinations ({result.computed} computed now), "
+    print(f"scan: {len(result.entries)} combinations{' + torque-only' if result.torque_only else ''} "
+          f"({result.computed} computed now, the others loaded from {out / 'scan'}), "
           f"{int(summary.selection.kept.sum())} kept with E_T < {config.selection.max_torque_rmse:g} N mm")
     print(f"selected compromise: {combination_name(compromise.weights)} (weights {compromise.weights.as_tuple()})")
     problem = config.problem.replace(weights=compromise.weights)

@@ -97,7 +97,7 @@ def _metrics_row(result, row: int = 0) -> tuple[dict, dict]:
 def optimize(problem: Problem, *, weights=None, ga_settings: GASettings | None = None,
              polish_settings: PolishSettings | None = None, seed: int = 0,
              evaluator: BatchEvaluator | None = None, progress: bool = False,
-             description: str = "GA") -> OptimizationRun:
+             description: str = "GA", checkpoint=None) -> OptimizationRun:
     """GA over the box, then IPOPT from the GA's best (and a few of its best distinct designs).
 
     Args:
@@ -109,6 +109,7 @@ def optimize(problem: Problem, *, weights=None, ga_settings: GASettings | None =
         evaluator: A batch evaluator of ``problem`` to reuse.
         progress: Show a progress bar over the GA generations.
         description: Label of the progress bar.
+        checkpoint: Optional GA checkpoint file (see :func:`~cfb_pin.ga.run_ga`).
     """
     weights = problem.weights if weights is None else weights
     if not isinstance(weights, Weights):
@@ -117,7 +118,7 @@ def optimize(problem: Problem, *, weights=None, ga_settings: GASettings | None =
     evaluator = evaluator if evaluator is not None else BatchEvaluator(problem, threads=1)
     start = time.perf_counter()
     ga = run_ga(problem, weights=weights, settings=ga_settings, seed=seed, evaluator=evaluator, progress=progress,
-                description=description)
+                description=description, checkpoint=checkpoint)
     starts = ga.distinct_best(polish_settings.starts)
     if len(starts) == 0 or not np.array_equal(starts[0], ga.x):
         starts = np.vstack([ga.x[None, :], starts])[: polish_settings.starts]
