@@ -162,6 +162,7 @@ class PolishAttempt:
         violation: Evaluator's total violation at the end.
         feasible: max_constraint <= feasibility_tolerance and the evaluator says feasible.
         seconds: Wall time of the solve, s.
+        evaluations: IPOPT's calls of the NLP functions ({"f", "g", "grad_f", "jac_g", "hess_l"}).
     """
 
     start: np.ndarray
@@ -176,13 +177,14 @@ class PolishAttempt:
     violation: float
     feasible: bool
     seconds: float
+    evaluations: dict
 
     def to_dict(self) -> dict:
         """JSON-ready summary."""
         return {"start_J": self.start_J, "start_violation": self.start_violation, "J": self.J,
                 "status": self.status, "success": self.success, "iterations": self.iterations,
                 "max_constraint": self.max_constraint, "violation": self.violation, "feasible": self.feasible,
-                "seconds": self.seconds}
+                "evaluations": dict(self.evaluations), "seconds": self.seconds}
 
 
 @dataclass(frozen=True)
@@ -325,6 +327,8 @@ def polish(problem: Problem, starts, *, weights=None, settings: PolishSettings |
             x=x, J=float(after["J"][0]), status=str(stats.get("return_status", "unknown")),
             success=bool(stats.get("success", False)), iterations=int(stats.get("iter_count", -1)),
             max_constraint=max_g, violation=float(after["violation"][0]), feasible=feasible, seconds=seconds,
+            evaluations={name: int(stats.get(f"n_call_nlp_{name}", 0)) for name in ("f", "g", "grad_f", "jac_g",
+                                                                                     "hess_l")},
         ))
     candidates = [i for i, a in enumerate(attempts) if a.feasible]
     chosen = min(candidates, key=lambda i: (attempts[i].J, i)) if candidates else None

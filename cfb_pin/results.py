@@ -233,6 +233,10 @@ def heatmap_figure(stem, rows: list[dict]) -> list[Path]:
 
     inertia = sorted({r["w_I"] for r in rows})
     mass = sorted({r["w_M"] for r in rows})
+    from matplotlib.colors import LogNorm
+
+    half_i = (inertia[1] - inertia[0]) / 2 if len(inertia) > 1 else 0.05
+    half_m = (mass[1] - mass[0]) / 2 if len(mass) > 1 else 0.05
     figure, axes = new_figure(2, 2, figsize=(7.0, 6.0))
     panels = (("E_T", "(a) torque RMSE (N mm)"), ("I_mean", r"(b) mean inertia (g mm$^2$)"),
               ("M", "(c) total mass (g)"), ("d_G", "(d) mean COM offset (mm)"))
@@ -240,8 +244,12 @@ def heatmap_figure(stem, rows: list[dict]) -> list[Path]:
         grid = np.full((len(mass), len(inertia)), np.nan)
         for r in rows:
             grid[mass.index(r["w_M"]), inertia.index(r["w_I"])] = r[key]
-        image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis",
-                          extent=(inertia[0] - 0.05, inertia[-1] + 0.05, mass[0] - 0.05, mass[-1] + 0.05))
+        finite = grid[np.isfinite(grid)]
+        # Log colours when the values span more than two decades (E_T and I_mean usually do).
+        norm = LogNorm(finite.min(), finite.max()) if finite.size and finite.min() > 0 \
+            and finite.max() > 100 * finite.min() else None
+        image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", norm=norm,
+                          extent=(inertia[0] - half_i, inertia[-1] + half_i, mass[0] - half_m, mass[-1] + half_m))
         figure.colorbar(image, ax=ax)
         for r in rows:
             if r["selected"]:
