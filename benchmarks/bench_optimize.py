@@ -47,7 +47,8 @@ def ga_versus_ipopt(problem: Problem) -> None:
     seed = weights_seed(0, problem.weights)
     table_ii = evaluate(TABLE_II, problem).J
     with BatchEvaluator(problem, threads=os.cpu_count() or 1) as evaluator:
-        for label, settings in (("paper GA (260 x <= 3500)", GASettings()), ("quick GA (60 x <= 300)", GASettings.quick())):
+        for label, settings in (("paper GA (260 x <= 3500)", GASettings()),
+                                ("quick GA (60 x <= 300)", GASettings.quick())):
             start = time.perf_counter()
             run = optimize(problem, ga_settings=settings, polish_settings=PolishSettings(), seed=seed,
                            evaluator=evaluator)

@@ -7,8 +7,9 @@ The three pieces follow pymoo's separation and are joined by one :func:`pymoo.op
 - :class:`ArrayGA` (a pymoo ``Algorithm``) is a generational (mu + lambda) GA with pymoo's own SBX
   crossover and polynomial mutation functions, binary tournaments and fitness survival. It keeps the
   population as numpy arrays instead of pymoo ``Individual`` objects: pymoo's stock ``GA`` spends
-  8-18 ms per generation of 260 on that bookkeeping (see ``benchmarks/bench_optimize.py``), two to four
-  times the evaluation itself, which would dominate the paper's 3500 generations.
+  10-14 ms per generation of 260 on that bookkeeping against ~1.4 ms here, while the compiled
+  evaluation takes ~3.8 ms (``benchmarks/bench_optimize.py``); with pymoo's loop the paper's 3500
+  generations would take about a minute instead of 15 s.
 - :class:`StallTermination` (a pymoo ``Termination``) stops when the best feasible J changed by less
   than ``ftol`` over the last ``period`` generations; :func:`make_termination` adds the generation cap.
 

@@ -56,14 +56,15 @@ def build_parser() -> argparse.ArgumentParser:
                         help="base seed (non-negative); each weight combination derives its own seed from it "
                              "[default: 0 or the config's]")
     parser.add_argument("--out", type=Path, metavar="DIR",
-                        help=f"results folder [default: {DEFAULT_OUT['single']} or, with --scan, {DEFAULT_OUT['scan']}]")
+                        help=f"results folder [default: {DEFAULT_OUT['single']} or, with --scan, "
+                             f"{DEFAULT_OUT['scan']}]")
     parser.add_argument("--quick", action="store_true",
                         help="a small GA for a first look (population 60, at most 300 generations, stall 100; "
                              "one IPOPT start)")
     parser.add_argument("--resume", action="store_true",
                         help="continue an interrupted scan in --out (finished combinations are kept; the settings "
-                             "must match); for a single run, reuse a finished results.json with the same settings or continue "
-                             "the GA from its checkpoint (saved every 100 generations)")
+                             "must match); for a single run, reuse a finished results.json with the same settings "
+                             "or continue the GA from its checkpoint (saved every 100 generations)")
     parser.add_argument("--workers", type=int, metavar="N",
                         help="parallel processes of the scan [default: one per core]")
     parser.add_argument("--no-polish", action="store_true", help="skip IPOPT (GA only)")

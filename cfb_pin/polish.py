@@ -312,10 +312,15 @@ def polish(problem: Problem, starts, *, weights=None, settings: PolishSettings |
         before = evaluator.evaluate(start[None, :], w)
         z0 = np.clip(np.where(span > 0, (start - lower) / scale, 0.0), 0.0, 1.0)
         t0 = time.perf_counter()
-        solution = solver(x0=z0, p=p, lbx=0.0, ubx=np.where(span > 0, 1.0, 0.0), ubg=-settings.constraint_margin)
+        try:
+            solution = solver(x0=z0, p=p, lbx=0.0, ubx=np.where(span > 0, 1.0, 0.0),
+                              ubg=-settings.constraint_margin)
+            stats = solver.stats()
+            z = np.clip(np.asarray(solution["x"]).ravel(), 0.0, 1.0)
+        except RuntimeError as exc:  # IPOPT gave up with an error: record it, keep the start
+            stats = {"return_status": f"error: {str(exc).splitlines()[0][:200]}", "success": False, "iter_count": 0}
+            z = z0
         seconds = time.perf_counter() - t0
-        stats = solver.stats()
-        z = np.clip(np.asarray(solution["x"]).ravel(), 0.0, 1.0)
         z, g, after = _snap_to_bounds(z, settings, lambda zz: np.asarray(constraints(zz, params, lower, span)).ravel(),
                                       lambda zz: evaluator.evaluate((lower + span * zz)[None, :], w))
         x = np.clip(lower + span * z, lower, upper)

@@ -152,10 +152,11 @@ def _latex_range(text: str) -> str:
     return text.replace("[", "$[").replace("]", "]$").replace(", ", ",") if text.startswith("[") else text
 
 
-def table_latex(rows: list[dict], caption: str = "Main design parameters and optimization results of the CFB-CTE") -> str:
+def table_latex(rows: list[dict],
+                caption: str = "Main design parameters and optimization results of the CFB-CTE") -> str:
     """The table as a LaTeX ``table`` with booktabs rules, as in the paper."""
     lines = [r"\begin{table}[!t]", rf"\caption{{{caption}}}", r"\centering", r"\begin{tabular}{lcclc}",
-             r"\toprule", " & ".join(TABLE_COLUMNS).replace("/", "/") + r" \\", r"\midrule"]
+             r"\toprule", " & ".join(TABLE_COLUMNS) + r" \\", r"\midrule"]
     for r in rows:
         lines.append(f"{r['parameter']} & {r['symbol']} & {_UNITS_LATEX.get(r['unit'], r['unit'])} & "
                      f"{_latex_range(r['range'])} & {r['text']} " + r"\\")
