@@ -30,13 +30,12 @@ def build_parser() -> argparse.ArgumentParser:
                     "(population 260, at most 3500 generations, stall 600 generations at ftol 1e-8), then IPOPT "
                     "with exact derivatives under the same constraints. Without options: the paper's problem at the "
                     "paper's weights (0.9, 0, 0.1). Writes results.json, table.md/.csv/.tex (Table II layout), "
-                    "torque.png and urdf/ into --out.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+                    "torque.png and urdf/ into --out.")
     parser.add_argument("--scan", action="store_true",
                         help="run the weight scan (w_I, w_M in 0, 0.1, ..., 0.5; w_T = 1 - w_I - w_M: 36 combinations) "
                              "and the independent torque-only design in parallel processes, select the compromise "
                              "(E_T < 2 N mm, lowest mean of min-max normalised E_T, I_mean, M, d_G) and compare it "
-                             "with the torque-only designs")
+                             "with the torque-only designs (a few minutes on two cores)")
     parser.add_argument("--weights", metavar="W_T,W_I,W_M",
                         help="objective weights (dimensionless, >= 0, summing to 1) for a single run "
                              "[default: 0.9,0,0.1 or the config's]")
