@@ -321,7 +321,6 @@ class ArrayGA(Algorithm):
     def _set_optimum(self) -> None:
         self.opt = Population.new(X=self.X[:1], F=self.F[:1, None], G=self.G[:1])
 
-
     def _post_advance(self) -> None:
         self._set_optimum()
         best = float(self.F[0]) if self.CV[0] <= 0 else math.inf
@@ -337,7 +336,6 @@ class ArrayGA(Algorithm):
     def result(self):
         """pymoo's Result, with the final population as a pymoo Population."""
         self.pop = Population.new(X=self.X, F=self.F[:, None], G=self.G)
-
         return super().result()
 
     # -- the generation --------------------------------------------------------------------------------
