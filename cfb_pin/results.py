@@ -165,33 +165,10 @@ def table_latex(rows: list[dict],
 
 
 def torque_figure(stem, evaluation: Evaluation, others: dict | None = None, title: str | None = None) -> list[Path]:
-    """Branch torque against the target (top) and the error (bottom) over the workspace.
+    """Write :func:`cfb_pin.plots.plot_torque_fit` as ``stem.png`` and ``stem.pdf``."""
+    from .plots import plot_torque_fit, save_figure
 
-    Args:
-        stem: Output path without extension (``.png`` and ``.pdf`` are written).
-        evaluation: Full evaluation of the design.
-        others: Optional ``{label: Evaluation}`` of designs drawn for comparison (dashed).
-        title: Optional title.
-    """
-    from .plots.common import new_figure, save_figure
-
-    figure, (top, bottom) = new_figure(2, 1, figsize=(5.0, 5.0), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
-    flexion = evaluation.flexion
-    top.plot(flexion, evaluation.target_torque, color="black", linestyle=":", label=r"target $\tau_{ref}$")
-    top.plot(flexion, evaluation.torque, color="C0", label=f"optimized ($E_T$ = {evaluation.E_T:.3g} N mm)")
-    bottom.plot(flexion, evaluation.torque - evaluation.target_torque, color="C0")
-    for i, (label, other) in enumerate((others or {}).items()):
-        colour = f"C{i + 1}"
-        top.plot(other.flexion, other.torque, color=colour, linestyle="--",
-                 label=f"{label} ($E_T$ = {other.E_T:.3g} N mm)")
-        bottom.plot(other.flexion, other.torque - other.target_torque, color=colour, linestyle="--")
-    top.set_ylabel(r"torque $\tau_B$ (N mm)")
-    bottom.set_ylabel(r"$\tau_B - \tau_{ref}$ (N mm)")
-    bottom.set_xlabel(r"relative flexion $\Delta\theta$ (rad)")
-    top.legend(loc="best")
-    if title:
-        top.set_title(title)
-    return save_figure(figure, stem)
+    return save_figure(plot_torque_fit(evaluation, others, title), stem)
 
 
 def scan_table_rows(entries, selection) -> list[dict]:
@@ -229,38 +206,10 @@ def _scan_csv(rows) -> str:
 
 
 def heatmap_figure(stem, rows: list[dict]) -> list[Path]:
-    """E_T, I_mean, M and d_G over the (w_I, w_M) grid (paper Fig. heatmap); the compromise is starred."""
-    from .plots.common import new_figure, save_figure
+    """Write :func:`cfb_pin.plots.plot_weight_heatmaps` as ``stem.png`` and ``stem.pdf``."""
+    from .plots import plot_weight_heatmaps, save_figure
 
-    inertia = sorted({r["w_I"] for r in rows})
-    mass = sorted({r["w_M"] for r in rows})
-    from matplotlib.colors import LogNorm
-
-    half_i = (inertia[1] - inertia[0]) / 2 if len(inertia) > 1 else 0.05
-    half_m = (mass[1] - mass[0]) / 2 if len(mass) > 1 else 0.05
-    figure, axes = new_figure(2, 2, figsize=(7.0, 6.0))
-    panels = (("E_T", "(a) torque RMSE (N mm)"), ("I_mean", r"(b) mean inertia (g mm$^2$)"),
-              ("M", "(c) total mass (g)"), ("d_G", "(d) mean COM offset (mm)"))
-    for ax, (key, label) in zip(axes.ravel(), panels):
-        grid = np.full((len(mass), len(inertia)), np.nan)
-        for r in rows:
-            grid[mass.index(r["w_M"]), inertia.index(r["w_I"])] = r[key]
-        finite = grid[np.isfinite(grid)]
-        # Log colours when the values span more than two decades (E_T and I_mean usually do).
-        norm = LogNorm(finite.min(), finite.max()) if finite.size and finite.min() > 0 \
-            and finite.max() > 100 * finite.min() else None
-        image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", norm=norm,
-                          extent=(inertia[0] - half_i, inertia[-1] + half_i, mass[0] - half_m, mass[-1] + half_m))
-        figure.colorbar(image, ax=ax)
-        for r in rows:
-            if r["selected"]:
-                ax.plot(r["w_I"], r["w_M"], marker="*", color="red", markersize=12, markeredgecolor="white")
-        ax.set_title(label)
-        ax.set_xlabel(r"$w_I$")
-        ax.set_ylabel(r"$w_M$")
-        ax.grid(False)
-    figure.tight_layout()
-    return save_figure(figure, stem)
+    return save_figure(plot_weight_heatmaps(rows), stem)
 
 
 def write_results(folder, problem: Problem, record: dict, *, kind: str = "single", settings: dict | None = None,

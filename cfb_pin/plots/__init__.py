@@ -2,7 +2,9 @@
 
 from .common import save_figure
 from .mechanism import animate_flexion, branch_points, draw_actuator, draw_branch
+from .fidelity import plot_torque_fidelity, plot_torque_fit
 from .model import plot_torque_model
+from .scan import plot_pareto, plot_weight_heatmaps, weight_grid_values
 from .stiffness import plot_stiffness_map, stiffness_map
 from .validation import plot_diagnostics, plot_responses, plot_sweep
 
@@ -13,6 +15,11 @@ __all__ = [
     "draw_actuator",
     "animate_flexion",
     "plot_torque_model",
+    "plot_torque_fit",
+    "plot_torque_fidelity",
+    "plot_weight_heatmaps",
+    "plot_pareto",
+    "weight_grid_values",
     "plot_stiffness_map",
     "stiffness_map",
     "plot_responses",

@@ -7,7 +7,6 @@ import numpy as np
 
 from ..design import PARAMETER_NAMES, Design
 from ..evaluator import Evaluation
-from ..geometry import installation
 from ..torque import torque_sensitivity
 from .common import new_figure
 
