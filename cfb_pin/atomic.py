@@ -13,6 +13,16 @@ import numpy as np
 __all__ = ["json_ready", "write_bytes_atomic", "write_text_atomic", "write_json_atomic", "read_json"]
 
 
+def _file_mode() -> int:
+    """The mode a plain ``open(path, "w")`` would give (0666 less the umask), for the temporary files."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+_FILE_MODE = _file_mode()
+
+
 def json_ready(value):
     """A copy of ``value`` that ``json.dumps`` accepts: numpy types to Python, NaN/inf to None, tuples to lists."""
     if isinstance(value, dict):
@@ -38,6 +48,7 @@ def write_bytes_atomic(path: "str | os.PathLike", data: bytes) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.chmod(temporary, _FILE_MODE)  # mkstemp creates 0600 files
         with os.fdopen(handle, "wb") as stream:
             stream.write(data)
             stream.flush()
