@@ -7,6 +7,7 @@ import pytest
 
 from cfb_pin.evaluator import BatchEvaluator
 from cfb_pin.problem import Problem
+from cfb_pin.target import Workspace
 
 
 @pytest.fixture(scope="session")
@@ -34,3 +35,24 @@ def feasible_designs(batch_evaluator) -> np.ndarray:
     feasible = candidates[batch_evaluator.evaluate(candidates)["feasible"]]
     assert len(feasible) >= 20
     return feasible[:20]
+
+
+@pytest.fixture(scope="module")
+def small_problem() -> Problem:
+    """The paper problem on 40 samples (fast optimizer tests)."""
+    return Problem(workspace=Workspace(0.0, 1.0, 40))
+
+
+@pytest.fixture(scope="module")
+def small_evaluator(small_problem):
+    with BatchEvaluator(small_problem, threads=1) as evaluator:
+        yield evaluator
+
+
+def strip_timings(value):
+    """A results document without its wall-time keys ("seconds", "timing"): what a seed must reproduce."""
+    if isinstance(value, dict):
+        return {k: strip_timings(v) for k, v in value.items() if k not in ("seconds", "timing")}
+    if isinstance(value, list):
+        return [strip_timings(v) for v in value]
+    return value

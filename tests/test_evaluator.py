@@ -1,6 +1,5 @@
 """The compiled batch evaluator against the single-design evaluation, and its failure modes."""
 
-import warnings
 
 import casadi as ca
 import numpy as np

@@ -13,21 +13,9 @@ from cfb_pin.exceptions import ConfigError
 from cfb_pin.ga import ArrayGA, DesignProblem, GASettings, StallTermination, run_ga
 from cfb_pin.objective import CONSTRAINT_NAMES
 from cfb_pin.pipeline import torque_only_problem
-from cfb_pin.problem import Problem, Weights
-from cfb_pin.target import Workspace
+from cfb_pin.problem import Weights
 
 SMALL = GASettings(population=40, generations=60, stall_generations=30)
-
-
-@pytest.fixture(scope="module")
-def small_problem() -> Problem:
-    return Problem(workspace=Workspace(0.0, 1.0, 40))
-
-
-@pytest.fixture(scope="module")
-def small_evaluator(small_problem):
-    with BatchEvaluator(small_problem, threads=1) as evaluator:
-        yield evaluator
 
 
 def test_same_seed_same_result_other_seed_other_result(small_problem, small_evaluator):

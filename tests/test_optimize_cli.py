@@ -16,6 +16,8 @@ from cfb_pin.optimize import build_parser, main
 from cfb_pin.problem import Problem
 from cfb_pin.target import Workspace
 
+from conftest import strip_timings
+
 TABLE_II_J = 0.046155  # MODEL.md s. 12
 
 SMALL_TOML = """\
@@ -36,14 +38,6 @@ def small_config(tmp_path):
     path = tmp_path / "small.toml"
     path.write_text(SMALL_TOML)
     return path
-
-
-def _strip_timings(value):
-    if isinstance(value, dict):
-        return {k: _strip_timings(v) for k, v in value.items() if k not in ("seconds", "timing")}
-    if isinstance(value, list):
-        return [_strip_timings(v) for v in value]
-    return value
 
 
 def test_help_documents_every_option_with_units():
@@ -130,12 +124,12 @@ def test_same_seed_same_results_and_resume(tmp_path, capsys, small_config):
     assert main(["--config", str(small_config), "--out", str(b), "--quiet"]) == 0
     assert main(["--config", str(small_config), "--out", str(c), "--quiet", "--seed", "2"]) == 0
     first, second, other = (read_json(p / "results.json") for p in (a, b, c))
-    assert _strip_timings(first) == _strip_timings(second)
+    assert strip_timings(first) == strip_timings(second)
     assert first["ga"]["best_history"] != other["ga"]["best_history"]
     capsys.readouterr()
     assert main(["--config", str(small_config), "--out", str(a), "--quiet", "--resume"]) == 0
     assert "nothing to do" in capsys.readouterr().out
-    assert _strip_timings(read_json(a / "results.json")) == _strip_timings(first)
+    assert strip_timings(read_json(a / "results.json")) == strip_timings(first)
 
 
 def test_options_reach_the_problem(tmp_path, small_config):

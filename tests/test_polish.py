@@ -7,26 +7,13 @@ import numpy as np
 import pytest
 
 from cfb_pin.design import TABLE_II
-from cfb_pin.evaluator import BatchEvaluator
 from cfb_pin.exceptions import ConfigError
 from cfb_pin.ga import GASettings, run_ga
 from cfb_pin.objective import CONSTRAINT_NAMES, design_metrics
 from cfb_pin.polish import PolishSettings, polish, smooth_constraints
 from cfb_pin.problem import PROBLEM_PARAMETER_NAMES, Problem
-from cfb_pin.target import Workspace
 
 TABLE_II_J = 0.046155  # MODEL.md s. 12, weights (0.9, 0, 0.1)
-
-
-@pytest.fixture(scope="module")
-def small_problem() -> Problem:
-    return Problem(workspace=Workspace(0.0, 1.0, 40))
-
-
-@pytest.fixture(scope="module")
-def small_evaluator(small_problem):
-    with BatchEvaluator(small_problem, threads=1) as evaluator:
-        yield evaluator
 
 
 @pytest.fixture(scope="module")

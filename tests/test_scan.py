@@ -19,6 +19,8 @@ from cfb_pin.problem import Problem
 from cfb_pin.scan import ScanSettings, combination_name, run_scan, summarize_scan, weight_grid
 from cfb_pin.target import Workspace
 
+from conftest import strip_timings
+
 #: A scan of 4 combinations + the torque-only design that takes a few seconds on two cores.
 SMALL_SCAN_TOML = """\
 seed = 3
@@ -98,14 +100,6 @@ def _cli(out: Path, config: Path, *extra) -> list[str]:
             "--quiet", *extra]
 
 
-def _strip_timings(value):
-    if isinstance(value, dict):
-        return {k: _strip_timings(v) for k, v in value.items() if k not in ("seconds", "timing")}
-    if isinstance(value, list):
-        return [_strip_timings(v) for v in value]
-    return value
-
-
 def _wait_for_first_combination(process, scan_folder: Path, timeout: float = 120.0) -> int:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -119,7 +113,7 @@ def _wait_for_first_combination(process, scan_folder: Path, timeout: float = 120
 
 
 def _combination_records(scan_folder: Path) -> dict:
-    return {p.name: _strip_timings(read_json(p)) for p in sorted(scan_folder.glob("*.json"))}
+    return {p.name: strip_timings(read_json(p)) for p in sorted(scan_folder.glob("*.json"))}
 
 
 @pytest.fixture(scope="module")
@@ -150,11 +144,11 @@ def test_scan_killed_midway_then_resumed_matches_an_uninterrupted_scan(tmp_path,
 
     resumed = subprocess.run(_cli(out, config, "--resume"), check=True, capture_output=True, text=True, timeout=300)
     assert f"{JOBS - len(finished)} computed now" in resumed.stdout
-    assert all(_strip_timings(read_json(out / "scan" / name)) == _strip_timings(record)
+    assert all(strip_timings(read_json(out / "scan" / name)) == strip_timings(record)
                for name, record in partial.items()), "finished combinations are kept, not recomputed"
     assert _combination_records(out / "scan") == _combination_records(reference / "scan")
     final, expected = read_json(out / "results.json"), read_json(reference / "results.json")
-    assert _strip_timings(final) == _strip_timings(expected)
+    assert strip_timings(final) == strip_timings(expected)
     assert (out / "scan_table.csv").read_text() == (reference / "scan_table.csv").read_text()
 
 
@@ -178,4 +172,4 @@ def test_ctrl_c_keeps_finished_combinations_and_stops_the_workers(tmp_path, unin
     finished = [p for p in (out / "scan").glob("*.json") if p.name != "scan.json"]
     assert finished
     for path in finished:
-        assert _strip_timings(read_json(path)) == _strip_timings(read_json(reference / "scan" / path.name))
+        assert strip_timings(read_json(path)) == strip_timings(read_json(reference / "scan" / path.name))
