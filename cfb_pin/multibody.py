@@ -587,7 +587,6 @@ def simulate(system: ConstrainedSystem, q0, v0, duration: float, *, prescribed: 
     applied = dict(applied or {})
     joints = tuple(prescribed)
     applied_index = {name: system.velocity_index(name) for name in applied}
-    qidx = np.array([system.config_index(j) for j in joints], dtype=int)
     model = system.model
     nv = model.nv
     h = settings.time_step
