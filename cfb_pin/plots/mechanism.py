@@ -46,7 +46,7 @@ def branch_points(design: Design, flexion: float) -> BranchPoints:
                         Q=np.asarray(current.Q).ravel(), flexion=float(flexion))
 
 
-def _draw(ax, design: Design, points: BranchPoints, colour: str, label: str | None):
+def _draw(ax, design: Design, points: BranchPoints, colour: str):
     from matplotlib.patches import Circle
 
     _, outer, hole = gear_radii(design.to_array())
@@ -56,14 +56,13 @@ def _draw(ax, design: Design, points: BranchPoints, colour: str, label: str | No
     width = design.b
     for a, b, name in ((points.O, points.E, "l4"), (points.O, points.P, "l2"), (points.P, points.Q, "l1"),
                        (points.E, points.Q, "l3")):
-        style = dict(color="0.45" if name == "l4" else colour, solid_capstyle="round", alpha=0.85)
-        # link drawn with its true width b (points -> data units via the axis transform is not to scale,
-        # so a polygon of width b is used)
+        link_colour = "0.45" if name == "l4" else colour
+        # each link is a polygon of its true width b in data units (a thick line would not be to scale)
         direction = (b - a) / np.linalg.norm(b - a)
         normal = np.array([-direction[1], direction[0]]) * width / 2
         polygon = np.array([a + normal, b + normal, b - normal, a - normal])
-        ax.fill(polygon[:, 0], polygon[:, 1], color=style["color"], alpha=0.35, lw=0)
-        ax.plot([a[0], b[0]], [a[1], b[1]], color=style["color"], lw=1.0)
+        ax.fill(polygon[:, 0], polygon[:, 1], color=link_colour, alpha=0.35, lw=0)
+        ax.plot([a[0], b[0]], [a[1], b[1]], color=link_colour, lw=1.0)
     # spring E-P as a zig-zag
     n = 14
     along = np.linspace(0, 1, 2 * n + 1)
@@ -71,7 +70,7 @@ def _draw(ax, design: Design, points: BranchPoints, colour: str, label: str | No
     normal = np.array([-axis[1], axis[0]]) / np.linalg.norm(axis)
     amplitude = 0.25 * width * np.r_[0, np.tile([1, -1], n)[: 2 * n - 1], 0]
     zigzag = points.E + np.outer(along, axis) + np.outer(amplitude, normal)
-    ax.plot(zigzag[:, 0], zigzag[:, 1], color="tab:red", lw=0.9, label=label and f"{label} spring")
+    ax.plot(zigzag[:, 0], zigzag[:, 1], color="tab:red", lw=0.9)
     for p in (points.O, points.E, points.P, points.Q):
         ax.plot(*p, "o", ms=3.5, mfc="white", mec="k", mew=0.8)
 
@@ -89,7 +88,7 @@ def draw_branch(design: Design, flexions=(0.0, 0.5, 1.0), ax=None):
     colours = ["tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown"]
     for i, flexion in enumerate(flexions):
         points = branch_points(design, flexion)
-        _draw(ax, design, points, colours[i % len(colours)], None)
+        _draw(ax, design, points, colours[i % len(colours)])
         ax.plot([], [], color=colours[i % len(colours)], label=f"dθ = {flexion:.2f} rad")
         ax.annotate("P", points.P, xytext=(3, 3), textcoords="offset points", fontsize=7)
         ax.annotate("Q", points.Q, xytext=(3, 3), textcoords="offset points", fontsize=7)
@@ -117,7 +116,7 @@ def draw_actuator(design: Design, carrier_1: float = 0.0, carrier_2: float = 0.0
             ((carrier_1, carrier_1 - output, True, "tab:blue"), (carrier_2, output - carrier_2, False, "tab:orange")),
             start=1):
         points = branch_points(design, flexion).transformed(carrier, mirror)
-        _draw(ax, design, points, colour, None)
+        _draw(ax, design, points, colour)
         ax.plot([], [], color=colour, label=f"branch {index}: d{index} = {flexion:.2f} rad")
     reach = 1.1 * max(design.l2, design.l4)
     ax.plot([0, reach * np.cos(output)], [0, reach * np.sin(output)], "k--", lw=0.8, label=f"output q = {output:.2f}")
@@ -142,7 +141,7 @@ def animate_flexion(design: Design, path, flexions=None, fps: int = 15):
 
     def update(i):
         ax.clear()
-        _draw(ax, design, frames[i], "tab:blue", None)
+        _draw(ax, design, frames[i], "tab:blue")
         ax.set_xlim(lower[0], upper[0])
         ax.set_ylim(lower[1], upper[1])
         ax.set_aspect("equal")
