@@ -13,8 +13,8 @@ import time
 
 import numpy as np
 
-from cfb_pin.evaluator import BatchEvaluator
-from cfb_pin.problem import Problem
+from cfb_pin.model.evaluator import BatchEvaluator
+from cfb_pin.model.problem import Problem
 
 
 def throughput(evaluator: BatchEvaluator, population: np.ndarray, repeats: int) -> float:
@@ -40,9 +40,11 @@ def main() -> None:
     lower, upper = problem.bounds.as_arrays()
     rng = np.random.default_rng(args.seed)
     population = lower + (upper - lower) * rng.random((args.population, lower.size))
-    print(f"cfb_pin batch evaluator: {args.population} random designs, {problem.workspace.samples} samples, "
-          f"full objective and constraints; {platform.processor() or platform.machine()}, "
-          f"{os.cpu_count()} cores")
+    print(
+        f"cfb_pin batch evaluator: {args.population} random designs, {problem.workspace.samples} samples, "
+        f"full objective and constraints; {platform.processor() or platform.machine()}, "
+        f"{os.cpu_count()} cores"
+    )
     start = time.perf_counter()
     compiled = BatchEvaluator(problem, threads=1)
     print(f"  build + compile (or load from cache): {time.perf_counter() - start:.1f} s")

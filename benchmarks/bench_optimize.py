@@ -25,19 +25,23 @@ from pathlib import Path
 
 import numpy as np
 
-from cfb_pin.design import TABLE_II
-from cfb_pin.evaluator import BatchEvaluator, evaluate
-from cfb_pin.ga import DesignProblem, GASettings, make_termination, run_ga
-from cfb_pin.pipeline import optimize, weights_seed
-from cfb_pin.polish import PolishSettings
-from cfb_pin.problem import Problem
+from cfb_pin.model.design import TABLE_II
+from cfb_pin.model.evaluator import BatchEvaluator, evaluate
+from cfb_pin.model.problem import Problem
+from cfb_pin.optim.ga import DesignProblem, GASettings, make_termination, run_ga
+from cfb_pin.optim.polish import PolishSettings
+from cfb_pin.optim.protocol import run_protocol, weights_seed
 
 
 def run_cli(args: list[str], out: Path) -> tuple[float, dict, str]:
     """Wall time (s), results.json and stdout of one ``python -m cfb_pin.optimize`` run."""
     start = time.perf_counter()
-    completed = subprocess.run([sys.executable, "-m", "cfb_pin.optimize", *args, "--out", str(out), "--quiet"],
-                               capture_output=True, text=True, check=True)
+    completed = subprocess.run(
+        [sys.executable, "-m", "cfb_pin.cli.optimize", *args, "--out", str(out), "--quiet"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     return time.perf_counter() - start, json.loads((out / "results.json").read_text()), completed.stdout
 
 
@@ -47,18 +51,25 @@ def ga_versus_ipopt(problem: Problem) -> None:
     seed = weights_seed(0, problem.weights)
     table_ii = evaluate(TABLE_II, problem).J
     with BatchEvaluator(problem, threads=os.cpu_count() or 1) as evaluator:
-        for label, settings in (("paper GA (260 x <= 3500)", GASettings()),
-                                ("quick GA (60 x <= 300)", GASettings.quick())):
+        for label, settings in (
+            ("paper GA (260 x <= 3500)", GASettings()),
+            ("quick GA (60 x <= 300)", GASettings.quick()),
+        ):
             start = time.perf_counter()
-            run = optimize(problem, ga_settings=settings, polish_settings=PolishSettings(), seed=seed,
-                           evaluator=evaluator)
+            run = run_protocol(
+                problem, ga_settings=settings, polish_settings=PolishSettings(), seed=seed, evaluator=evaluator
+            )
             wall = time.perf_counter() - start
             attempts = run.polish.attempts
             calls = [sum(a.evaluations[k] for a in attempts) for k in ("f", "grad_f", "hess_l")]
-            print(f"  {label + ', GA only':32s} {run.ga.J:10.6f} {run.ga.evaluations:12d} {'-':>18s} "
-                  f"{run.ga.seconds:9.1f}")
-            print(f"  {label + ', + IPOPT':32s} {run.metrics['J']:10.6f} {run.ga.evaluations + calls[0]:12d} "
-                  f"{'/'.join(map(str, calls)):>18s} {wall:9.1f}   ({len(attempts)} starts, {run.polish.status})")
+            print(
+                f"  {label + ', GA only':32s} {run.ga.J:10.6f} {run.ga.evaluations:12d} {'-':>18s} "
+                f"{run.ga.seconds:9.1f}"
+            )
+            print(
+                f"  {label + ', + IPOPT':32s} {run.metrics['J']:10.6f} {run.ga.evaluations + calls[0]:12d} "
+                f"{'/'.join(map(str, calls)):>18s} {wall:9.1f}   ({len(attempts)} starts, {run.polish.status})"
+            )
     print(f"  {'Table II design':32s} {table_ii:10.6f}")
 
 
@@ -80,12 +91,18 @@ def ga_overhead(problem: Problem, generations: int = 150) -> None:
         ours = (time.perf_counter() - start) / generations
         for duplicates in (True, False):
             start = time.perf_counter()
-            minimize(DesignProblem(problem, evaluator), GA(pop_size=260, eliminate_duplicates=duplicates),
-                     make_termination(settings), seed=0)
+            minimize(
+                DesignProblem(problem, evaluator),
+                GA(pop_size=260, eliminate_duplicates=duplicates),
+                make_termination(settings),
+                seed=0,
+            )
             stock = (time.perf_counter() - start) / generations
             print(f"  pymoo GA (eliminate_duplicates={duplicates!s:5s}) {1e3 * (stock - evaluation):6.2f} ms")
-    print(f"  cfb_pin ArrayGA                          {1e3 * (ours - evaluation):6.2f} ms"
-          f"   (evaluation itself: {1e3 * evaluation:.2f} ms per generation)")
+    print(
+        f"  cfb_pin ArrayGA                          {1e3 * (ours - evaluation):6.2f} ms"
+        f"   (evaluation itself: {1e3 * evaluation:.2f} ms per generation)"
+    )
 
 
 def main() -> None:
@@ -94,15 +111,19 @@ def main() -> None:
     parser.add_argument("--out", type=Path, help="keep the results folders here (default: a temporary folder)")
     args = parser.parse_args()
     root = args.out or Path(tempfile.mkdtemp(prefix="cfb_pin_bench_"))
-    print(f"cfb_pin optimization benchmark: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"Python {platform.python_version()}; results in {root}")
+    print(
+        f"cfb_pin optimization benchmark: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}; results in {root}"
+    )
 
     wall, document, _ = run_cli([], root / "default")
     metrics, reference = document["metrics"], document["reference"]["metrics"]
-    print(f"\ndefault run (python -m cfb_pin.optimize): {wall:.1f} s wall "
-          f"(GA {document['ga']['seconds']:.1f} s, {document['ga']['generations']} generations, "
-          f"{document['ga']['evaluations']} evaluations, stopped by {document['ga']['stopped_by']}; "
-          f"IPOPT {document['polish']['status']})")
+    print(
+        f"\ndefault run (python -m cfb_pin.optimize): {wall:.1f} s wall "
+        f"(GA {document['ga']['seconds']:.1f} s, {document['ga']['generations']} generations, "
+        f"{document['ga']['evaluations']} evaluations, stopped by {document['ga']['stopped_by']}; "
+        f"IPOPT {document['polish']['status']})"
+    )
     print(f"  {'':10s} {'this run':>12s} {'Table II':>12s}")
     for key in ("J", "E_T", "I_mean", "M", "d_G"):
         print(f"  {key:10s} {metrics[key]:12.6g} {reference[key]:12.6g}")

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cfb_pin.evaluator import BatchEvaluator
-from cfb_pin.problem import Problem
-from cfb_pin.target import Workspace
+from cfb_pin.model.evaluator import BatchEvaluator
+from cfb_pin.model.problem import Problem
+from cfb_pin.model.target import Workspace
 
 
 @pytest.fixture(scope="session")

@@ -1,8 +1,8 @@
 """Publication-quality figures of cfb_pin results (matplotlib, no display needed)."""
 
 from .common import save_figure
-from .mechanism import animate_flexion, branch_points, draw_actuator, draw_branch
 from .fidelity import plot_torque_fidelity, plot_torque_fit
+from .mechanism import animate_flexion, branch_points, draw_actuator, draw_branch
 from .model import plot_torque_model
 from .scan import plot_pareto, plot_weight_heatmaps, weight_grid_values
 from .stiffness import plot_stiffness_map, stiffness_map

@@ -7,9 +7,9 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..design import Design
-from ..geometry import installation, pose
-from ..structure import gear_radii
+from ..model.design import Design
+from ..model.geometry import installation, pose
+from ..model.mass_properties import gear_radii
 from .common import new_figure
 
 __all__ = ["BranchPoints", "branch_points", "draw_branch", "draw_actuator", "animate_flexion"]
@@ -31,7 +31,7 @@ class BranchPoints:
     Q: np.ndarray
     flexion: float
 
-    def transformed(self, rotation: float, mirror: bool = False) -> "BranchPoints":
+    def transformed(self, rotation: float, mirror: bool = False) -> BranchPoints:
         """Points mirrored about the x axis (if ``mirror``) then rotated by ``rotation`` rad about O."""
         c, s = np.cos(rotation), np.sin(rotation)
         matrix = np.array([[c, -s], [s, c]]) @ (np.diag([1.0, -1.0]) if mirror else np.eye(2))
@@ -42,8 +42,13 @@ def branch_points(design: Design, flexion: float) -> BranchPoints:
     """Closed-form pins of ``design`` at ``flexion`` (rad)."""
     x = ca.DM(design.to_array())
     current = pose(float(flexion), x, installation(x))
-    return BranchPoints(O=np.zeros(2), E=np.array([design.l4, 0.0]), P=np.asarray(current.P).ravel(),
-                        Q=np.asarray(current.Q).ravel(), flexion=float(flexion))
+    return BranchPoints(
+        O=np.zeros(2),
+        E=np.array([design.l4, 0.0]),
+        P=np.asarray(current.P).ravel(),
+        Q=np.asarray(current.Q).ravel(),
+        flexion=float(flexion),
+    )
 
 
 def _draw(ax, design: Design, points: BranchPoints, colour: str):
@@ -54,8 +59,12 @@ def _draw(ax, design: Design, points: BranchPoints, colour: str):
     if hole > 0:
         ax.add_patch(Circle(points.O, hole, facecolor="white", edgecolor=colour, lw=0.5))
     width = design.b
-    for a, b, name in ((points.O, points.E, "l4"), (points.O, points.P, "l2"), (points.P, points.Q, "l1"),
-                       (points.E, points.Q, "l3")):
+    for a, b, name in (
+        (points.O, points.E, "l4"),
+        (points.O, points.P, "l2"),
+        (points.P, points.Q, "l1"),
+        (points.E, points.Q, "l3"),
+    ):
         link_colour = "0.45" if name == "l4" else colour
         # each link is a polygon of its true width b in data units (a thick line would not be to scale)
         direction = (b - a) / np.linalg.norm(b - a)
@@ -113,8 +122,9 @@ def draw_actuator(design: Design, carrier_1: float = 0.0, carrier_2: float = 0.0
     else:
         figure = ax.figure
     for index, (carrier, flexion, mirror, colour) in enumerate(
-            ((carrier_1, carrier_1 - output, True, "tab:blue"), (carrier_2, output - carrier_2, False, "tab:orange")),
-            start=1):
+        ((carrier_1, carrier_1 - output, True, "tab:blue"), (carrier_2, output - carrier_2, False, "tab:orange")),
+        start=1,
+    ):
         points = branch_points(design, flexion).transformed(carrier, mirror)
         _draw(ax, design, points, colour)
         ax.plot([], [], color=colour, label=f"branch {index}: d{index} = {flexion:.2f} rad")

@@ -5,9 +5,9 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ..design import PARAMETER_NAMES, Design
-from ..evaluator import Evaluation
-from ..torque import torque_sensitivity
+from ..model.design import PARAMETER_NAMES, Design
+from ..model.evaluator import Evaluation
+from ..model.torque import torque_sensitivity
 from .common import new_figure
 
 __all__ = ["plot_torque_model", "torque_sensitivities"]

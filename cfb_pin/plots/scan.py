@@ -9,8 +9,12 @@ from .common import new_figure
 __all__ = ["HEATMAP_PANELS", "weight_grid_values", "plot_weight_heatmaps", "plot_pareto"]
 
 #: (metric key, panel title) of the four heatmaps (paper Fig. heatmap).
-HEATMAP_PANELS = (("E_T", "(a) torque RMSE (N mm)"), ("I_mean", r"(b) mean inertia (g mm$^2$)"),
-                  ("M", "(c) total mass (g)"), ("d_G", "(d) mean COM offset (mm)"))
+HEATMAP_PANELS = (
+    ("E_T", "(a) torque RMSE (N mm)"),
+    ("I_mean", r"(b) mean inertia (g mm$^2$)"),
+    ("M", "(c) total mass (g)"),
+    ("d_G", "(d) mean COM offset (mm)"),
+)
 
 
 def weight_grid_values(rows, key: str):
@@ -41,10 +45,19 @@ def plot_weight_heatmaps(rows):
         half_m = (mass[1] - mass[0]) / 2 if len(mass) > 1 else 0.05
         finite = grid[np.isfinite(grid)]
         # Log colours when the values span more than two decades (E_T and I_mean usually do).
-        norm = LogNorm(finite.min(), finite.max()) if finite.size and finite.min() > 0 \
-            and finite.max() > 100 * finite.min() else None
-        image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", norm=norm,
-                          extent=(inertia[0] - half_i, inertia[-1] + half_i, mass[0] - half_m, mass[-1] + half_m))
+        norm = (
+            LogNorm(finite.min(), finite.max())
+            if finite.size and finite.min() > 0 and finite.max() > 100 * finite.min()
+            else None
+        )
+        image = ax.imshow(
+            grid,
+            origin="lower",
+            aspect="auto",
+            cmap="viridis",
+            norm=norm,
+            extent=(inertia[0] - half_i, inertia[-1] + half_i, mass[0] - half_m, mass[-1] + half_m),
+        )
         figure.colorbar(image, ax=ax)
         for r in rows:
             if r.get("selected"):
@@ -72,8 +85,16 @@ def plot_pareto(rows, max_torque_rmse: float = 2.0):
     figure.colorbar(points, ax=ax, label="total mass M (g)")
     for r in rows:
         if r.get("selected"):
-            ax.plot(r["I_mean"], r["E_T"], marker="*", color="red", markersize=14, markeredgecolor="white",
-                    linestyle="none", label=f"selected ({r['w_T']:.1f}, {r['w_I']:.1f}, {r['w_M']:.1f})")
+            ax.plot(
+                r["I_mean"],
+                r["E_T"],
+                marker="*",
+                color="red",
+                markersize=14,
+                markeredgecolor="white",
+                linestyle="none",
+                label=f"selected ({r['w_T']:.1f}, {r['w_I']:.1f}, {r['w_M']:.1f})",
+            )
     ax.axhline(max_torque_rmse, color="0.3", ls="--", lw=0.8, label=f"E_T = {max_torque_rmse:g} N mm")
     ax.set_xscale("log")
     ax.set_yscale("log")

@@ -6,9 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..actuator import output_stiffness
-from ..design import Design
-from ..target import PAPER_TARGET, PAPER_WORKSPACE, Target, Workspace
+from ..model.antagonistic import output_stiffness
+from ..model.design import Design
+from ..model.target import PAPER_TARGET, PAPER_WORKSPACE, Target, Workspace
 from .common import new_figure
 
 __all__ = ["StiffnessMap", "stiffness_map", "plot_stiffness_map"]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -18,12 +18,11 @@ def _title(index: int, name: str) -> str:
     return f"({chr(ord('a') + index)}) {CONDITION_TITLES.get(name, name)}"
 
 
-def plot_responses(reports: Sequence, second_engine: Mapping[str, tuple] | None = None,
-                   second_label: str = "MuJoCo"):
+def plot_responses(reports: Sequence, second_engine: Mapping[str, tuple] | None = None, second_label: str = "MuJoCo"):
     """Reference vs multibody output angle, one panel per condition, with the error on a right axis.
 
     Args:
-        reports: :class:`cfb_pin.validation.ConditionReport` objects (one panel each).
+        reports: :class:`cfb_pin.validation.checks.ConditionReport` objects (one panel each).
         second_engine: Optional ``{condition name: (time s, q rad)}`` of another engine, drawn dotted.
         second_label: Legend label of the second engine.
 
@@ -48,8 +47,15 @@ def plot_responses(reports: Sequence, second_engine: Mapping[str, tuple] | None 
         error_ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
         if index == len(reports) - 1:
             error_ax.set_ylabel("q - reference (rad)", color="tab:red")
-        ax.text(0.03, 0.97, f"RMSE {report.rmse:.3g} rad\nmax {report.max_error:.3g} rad", transform=ax.transAxes,
-                va="top", fontsize=7, bbox={"facecolor": "white", "alpha": 0.8, "lw": 0})
+        ax.text(
+            0.03,
+            0.97,
+            f"RMSE {report.rmse:.3g} rad\nmax {report.max_error:.3g} rad",
+            transform=ax.transAxes,
+            va="top",
+            fontsize=7,
+            bbox={"facecolor": "white", "alpha": 0.8, "lw": 0},
+        )
     axes[0][0].legend(loc="lower right", fontsize=7)
     figure.tight_layout()
     return figure
@@ -82,8 +88,15 @@ def plot_sweep(sweep):
     figure, (ax, diff_ax) = new_figure(2, 1, figsize=(4.2, 4.4), sharex=True, height_ratios=(3, 1))
     ax.plot(sweep.flexion, sweep.target_torque, "k--", label="target")
     ax.plot(sweep.flexion, sweep.analytic_torque, color="tab:blue", label="analytic tau_B")
-    ax.plot(sweep.flexion[::8], sweep.torque[::8], "o", ms=3, mfc="none", color="tab:orange",
-            label=f"multibody statics (RMSE {sweep.rmse_to_target:.3g} N mm)")
+    ax.plot(
+        sweep.flexion[::8],
+        sweep.torque[::8],
+        "o",
+        ms=3,
+        mfc="none",
+        color="tab:orange",
+        label=f"multibody statics (RMSE {sweep.rmse_to_target:.3g} N mm)",
+    )
     ax.set_ylabel("branch torque (N mm)")
     ax.legend(fontsize=7)
     diff_ax.plot(sweep.flexion, sweep.torque - sweep.analytic_torque, color="tab:red")

@@ -1,0 +1,1 @@
+"""Thin command-line front ends: ``python -m cfb_pin.<command>``."""

@@ -1,0 +1,210 @@
+"""Command line: write the URDFs (branch, actuator) and the actuator MJCF of a design: ``python -m cfb_pin.export``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..description.mjcf import MjcfOptions, write_mjcf
+from ..description.urdf import ActuatorLayout, write_urdfs
+from ..errors import CfbPinError
+from ..io.design_file import load_design
+from ..model.mass_properties import ALUMINIUM_DENSITY, Material
+
+__all__ = ["build_parser", "export", "main"]
+
+FORMATS = ("urdf", "mjcf")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (``--help`` lists every option with its unit)."""
+    defaults = ActuatorLayout()
+    mjcf_defaults = MjcfOptions()
+    parser = argparse.ArgumentParser(
+        prog="python -m cfb_pin.export",
+        description="Write cfb_cte.urdf (one CFB-CTE branch), vsa.urdf (the antagonistic actuator) and vsa.xml "
+        "(its MJCF) for a design. Files are in SI units (m, kg, kg m^2, N/m); the zero configuration "
+        "is the installed pose; loops are <loop_joint> elements (URDF) or equality constraints (MJCF).",
+    )
+    parser.add_argument(
+        "design",
+        nargs="?",
+        default="table2",
+        help="design preset name (table2) or a design JSON file: {l1: mm, ..., rho_h: -} or any "
+        "object with a 'design' key holding that mapping, e.g. an optimizer results.json "
+        "(default: table2)",
+    )
+    parser.add_argument("--out", default="urdf", type=Path, help="output folder, created if missing (default: urdf)")
+    parser.add_argument(
+        "--formats",
+        nargs="+",
+        choices=FORMATS,
+        default=list(FORMATS),
+        help="which files to write: urdf (cfb_cte.urdf and vsa.urdf) and/or mjcf (vsa.xml) (default: both)",
+    )
+    layout = parser.add_argument_group("actuator layout (paper leaves these open; MODEL.md s. 10)")
+    layout.add_argument(
+        "--branch-plane-offset",
+        type=float,
+        default=defaults.branch_plane_offset,
+        metavar="MM",
+        help="distance of each branch plane from the output plane, mm: branch 1 at +offset, "
+        "branch 2 at -offset (default: %(default)s)",
+    )
+    layout.add_argument(
+        "--output-radius",
+        type=float,
+        default=None,
+        metavar="MM",
+        help="radius of the output disc, mm (default: gear pitch radius l4/2)",
+    )
+    layout.add_argument(
+        "--output-thickness",
+        type=float,
+        default=None,
+        metavar="MM",
+        help="thickness of the output disc, mm (default: link thickness t)",
+    )
+    layout.add_argument(
+        "--oldham-radius",
+        type=float,
+        default=None,
+        metavar="MM",
+        help="radius of each Oldham disc and hub, mm (default: b/2)",
+    )
+    layout.add_argument(
+        "--oldham-thickness",
+        type=float,
+        default=None,
+        metavar="MM",
+        help="thickness of each Oldham disc and hub, mm (default: t)",
+    )
+    layout.add_argument(
+        "--output-damping",
+        type=float,
+        default=defaults.output_damping,
+        metavar="NMS_PER_RAD",
+        help="viscous damping of the output joint, N m s/rad (default: %(default)s)",
+    )
+    layout.add_argument(
+        "--density",
+        type=float,
+        default=ALUMINIUM_DENSITY,
+        metavar="G_PER_MM3",
+        help="material density of links, gear, output and Oldham parts, g/mm^3 (default: aluminium %(default)s)",
+    )
+    mjcf = parser.add_argument_group("MJCF simulation settings")
+    mjcf.add_argument(
+        "--timestep",
+        type=float,
+        default=mjcf_defaults.timestep,
+        metavar="S",
+        help="MuJoCo time step, s (default: %(default)s)",
+    )
+    mjcf.add_argument(
+        "--carrier-servo-gain",
+        type=float,
+        default=None,
+        metavar="NM_PER_RAD",
+        help="add position servos carrier_1_servo / carrier_2_servo with this gain, N m/rad "
+        "(default: none; the simulation prescribes the carriers)",
+    )
+    parser.add_argument(
+        "--check",
+        action="store_true",
+        help="read the written files back (Pinocchio, yourdfpy, MuJoCo if installed) and print a "
+        "summary: masses, loops, degrees of freedom",
+    )
+    return parser
+
+
+def export(
+    design_spec: str,
+    folder: Path,
+    *,
+    formats=FORMATS,
+    layout: ActuatorLayout | None = None,
+    material: Material | None = None,
+    options: MjcfOptions | None = None,
+) -> list[Path]:
+    """Write the requested files for a design (preset name or design JSON path); return the paths written."""
+    design = load_design(design_spec)
+    paths: list[Path] = []
+    if "urdf" in formats:
+        paths += write_urdfs(design, folder, layout=layout, material=material)
+    if "mjcf" in formats:
+        paths.append(write_mjcf(design, folder, layout=layout, material=material, options=options))
+    return paths
+
+
+def _check(paths: list[Path]) -> list[str]:
+    """One summary line per file, from reading it back."""
+    import io
+
+    import numpy as np
+    import pinocchio as pin
+    import yourdfpy
+
+    from ..multibody.loader import degrees_of_freedom, load_model, mass_properties, solve_closure
+
+    lines = []
+    for path in paths:
+        if path.suffix == ".urdf":
+            loop_model = load_model(path)
+            valid = yourdfpy.URDF.load(io.StringIO(path.read_text()), load_meshes=False).validate()
+            fixed = (
+                {"carrier_1": 0.3, "carrier_2": -0.2, "output": 0.1}
+                if loop_model.model.existJointName("output")
+                else None
+            )
+            solution = solve_closure(loop_model, fixed=fixed, flexions=None if fixed else {0: 0.5})
+            mass = mass_properties(loop_model, solution.q).mass
+            lines.append(
+                f"{path}: nv={loop_model.model.nv}, loops={len(loop_model.constraint_models)}, "
+                f"mass={mass * 1e3:.4f} g, dof after closure={degrees_of_freedom(loop_model, solution.q)}, "
+                f"closure residual={solution.residual:.1e} m, yourdfpy valid={valid}"
+            )
+        else:
+            model, constraints = pin.buildModelAndLegacyConstraintsFromMJCF(str(path))
+            mass = sum(i.mass for i in model.inertias)
+            line = f"{path}: Pinocchio nv={model.nv}, constraints={len(constraints)}, mass={mass * 1e3:.4f} g"
+            try:
+                import mujoco
+            except ImportError:
+                line += ", MuJoCo not installed"
+            else:
+                mj = mujoco.MjModel.from_xml_path(str(path))
+                line += f", MuJoCo nq={mj.nq}, equalities={mj.neq}, mass={float(np.sum(mj.body_mass)) * 1e3:.4f} g"
+            lines.append(line)
+    return lines
+
+
+def main(argv=None) -> int:
+    """Run the command; returns the exit status (0 ok, 2 bad input)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        layout = ActuatorLayout(
+            branch_plane_offset=args.branch_plane_offset,
+            output_radius=args.output_radius,
+            output_thickness=args.output_thickness,
+            oldham_radius=args.oldham_radius,
+            oldham_thickness=args.oldham_thickness,
+            output_damping=args.output_damping,
+        )
+        material = Material(args.density)
+        options = MjcfOptions(timestep=args.timestep, carrier_servo_gain=args.carrier_servo_gain)
+        paths = export(
+            args.design, args.out, formats=tuple(args.formats), layout=layout, material=material, options=options
+        )
+        summary = _check(paths) if args.check else [str(p) for p in paths]
+    except CfbPinError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print("\n".join(summary))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

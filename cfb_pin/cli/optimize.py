@@ -1,0 +1,318 @@
+"""Command line: ``python -m cfb_pin.optimize`` optimizes a CFB-CTE branch (GA, then IPOPT) and writes a results folder.
+
+With no arguments it optimizes the paper's problem at the paper's selected weights (0.9, 0, 0.1)
+with the paper's GA settings; ``--scan`` runs all 36 weight combinations, selects the compromise and
+compares it with the torque-only designs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+from ..errors import CfbPinError, ConfigError
+
+__all__ = ["build_parser", "main"]
+
+#: GA checkpoint of a single run inside --out (every 100 generations; removed when the GA ends).
+CHECKPOINT_FILE = "ga_checkpoint.pkl"
+DEFAULT_OUT = {"single": Path("results") / "optimize", "scan": Path("results") / "scan"}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (every option documented with its unit)."""
+    parser = argparse.ArgumentParser(
+        prog="python -m cfb_pin.optimize",
+        description="Optimize the elastic branch of a CFB-CTE antagonistic VSA: a GA over the 11 design parameters "
+        "(population 260, at most 3500 generations, stall 600 generations at ftol 1e-8), then IPOPT "
+        "with exact derivatives under the same constraints. Without options: the paper's problem at the "
+        "paper's weights (0.9, 0, 0.1). Writes results.json, table.md/.csv/.tex (Table II layout), "
+        "torque.png and urdf/ into --out.",
+    )
+    parser.add_argument(
+        "--scan",
+        action="store_true",
+        help="run the weight scan (w_I, w_M in 0, 0.1, ..., 0.5; w_T = 1 - w_I - w_M: 36 combinations) "
+        "and the independent torque-only design in parallel processes, select the compromise "
+        "(E_T < 2 N mm, lowest mean of min-max normalised E_T, I_mean, M, d_G) and compare it "
+        "with the torque-only designs (a few minutes on two cores)",
+    )
+    parser.add_argument(
+        "--weights",
+        metavar="W_T,W_I,W_M",
+        help="objective weights (dimensionless, >= 0, summing to 1) for a single run "
+        "[default: 0.9,0,0.1 or the config's]",
+    )
+    target = parser.add_mutually_exclusive_group()
+    target.add_argument(
+        "--target",
+        metavar="A1,A2",
+        help="target torque tau_ref = a1 dtheta + a2 dtheta^2: a1 in N mm/rad, a2 in N mm/rad^2 [default: 73.6,-35.5]",
+    )
+    target.add_argument(
+        "--stiffness-range",
+        metavar="K_MIN,K_MAX,E_MIN,E_MAX",
+        help="target from a desired antagonistic stiffness range: K_min and K_max in N mm/rad at "
+        "preloads e_min and e_max in rad (a2 = (K_max - K_min) / (4 (e_max - e_min)), "
+        "a1 = K_max / 2 - 2 a2 e_max)",
+    )
+    parser.add_argument(
+        "--config",
+        metavar="FILE.toml",
+        type=Path,
+        help="a whole problem and run configuration (bounds, target, workspace, material, weights, "
+        "GA, IPOPT, scan, selection, seed); see examples/paper.toml. Command-line options "
+        "override it",
+    )
+    parser.add_argument(
+        "--seed",
+        type=int,
+        metavar="INT",
+        help="base seed (non-negative); each weight combination derives its own seed from it "
+        "[default: 0 or the config's]",
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        help=f"results folder [default: {DEFAULT_OUT['single']} or, with --scan, {DEFAULT_OUT['scan']}]",
+    )
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="a small GA for a first look (population 60, at most 300 generations, stall 100; one IPOPT start)",
+    )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue an interrupted scan in --out (finished combinations are kept; the settings "
+        "must match); for a single run, reuse a finished results.json with the same settings "
+        "or continue the GA from its checkpoint (saved every 100 generations)",
+    )
+    parser.add_argument(
+        "--workers", type=int, metavar="N", help="parallel processes of the scan [default: one per core]"
+    )
+    parser.add_argument("--no-polish", action="store_true", help="skip IPOPT (GA only)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    return parser
+
+
+def _configure(args):
+    from ..model.target import Target
+    from ..optim.config import RunConfig, load_config, parse_numbers, parse_weights
+    from ..optim.ga import GASettings
+
+    config = load_config(args.config) if args.config is not None else RunConfig()
+    problem = config.problem
+    if args.weights is not None:
+        if args.scan:
+            raise ConfigError(
+                "--weights is for a single run; --scan sets the weights itself", key="weights", value=args.weights
+            )
+        problem = problem.replace(weights=parse_weights(args.weights))
+    if args.target is not None:
+        a1, a2 = parse_numbers(args.target, 2, "target")
+        problem = problem.replace(target=Target(a1, a2))
+    if args.stiffness_range is not None:
+        k_min, k_max, e_min, e_max = parse_numbers(args.stiffness_range, 4, "stiffness-range")
+        problem = problem.replace(target=Target.from_stiffness_range(k_min, k_max, e_min, e_max))
+    config = config.replace(problem=problem)
+    if args.seed is not None:
+        config = config.replace(seed=args.seed)
+    if args.quick:
+        config = config.replace(
+            ga=GASettings.quick(), polish=config.polish.__class__(**{**config.polish.to_dict(), "starts": 1})
+        )
+    if args.no_polish:
+        config = config.replace(polish=config.polish.__class__(**{**config.polish.to_dict(), "enabled": False}))
+    if args.workers is not None:
+        config = config.replace(scan=config.scan.__class__(**{**config.scan.to_dict(), "workers": args.workers}))
+    return config
+
+
+def _print_comparison(metrics: dict, reference: dict) -> None:
+    print(f"  {'':14s} {'this run':>14s} {'Table II (same model)':>22s}")
+    for key, unit, fmt in (
+        ("E_T", "N mm", ".5f"),
+        ("I_mean", "g mm^2", ".1f"),
+        ("M", "g", ".4f"),
+        ("d_G", "mm", ".4f"),
+        ("J", "-", ".6f"),
+    ):
+        print(f"  {key + ' (' + unit + ')':14s} {format(metrics[key], fmt):>14s} {format(reference[key], fmt):>22s}")
+    print(f"  {'feasible':14s} {str(bool(metrics['feasible'])):>14s} {str(bool(reference['feasible'])):>22s}")
+
+
+def _single(config, out: Path, resume: bool, progress: bool) -> int:
+    from ..io.atomic import json_ready, read_json
+    from ..io.results import write_results
+    from ..model.design import TABLE_II
+    from ..model.evaluator import BatchEvaluator, evaluate
+    from ..optim.protocol import run_protocol, weights_seed
+
+    problem, weights = config.problem, config.problem.weights
+    settings = config.to_dict()
+    seed = weights_seed(config.seed, weights)
+    print(
+        f"cfb_pin.cli.optimize: weights (w_T, w_I, w_M) = {weights.as_tuple()}, target a1 = {problem.target.a1:g} "
+        f"N mm/rad, a2 = {problem.target.a2:g} N mm/rad^2, GA {config.ga.population} x <= {config.ga.generations} "
+        f"generations (stall {config.ga.stall_generations}, ftol {config.ga.ftol:g}), base seed {config.seed}"
+    )
+    existing = out / "results.json"
+    if resume and existing.exists():
+        document = read_json(existing)
+        if document.get("settings") == json_ready(settings) and document.get("kind") == "single":
+            print(f"{existing} already holds this run (--resume): nothing to do")
+            _print_comparison(document["metrics"], document["reference"]["metrics"])
+            return 0
+        print(f"{existing} holds another run; optimizing again")
+    checkpoint = out / CHECKPOINT_FILE
+    if checkpoint.exists() and not resume:
+        checkpoint.unlink()
+    elif checkpoint.exists():
+        print(f"resuming the GA from {checkpoint} if it matches this run")
+    start = time.perf_counter()
+    with BatchEvaluator(problem, threads=os.cpu_count() or 1) as evaluator:
+        run = run_protocol(
+            problem,
+            ga_settings=config.ga,
+            polish_settings=config.polish,
+            seed=seed,
+            evaluator=evaluator,
+            progress=progress,
+            checkpoint=checkpoint,
+        )
+    elapsed = time.perf_counter() - start
+    ga, polished = run.ga, run.polish
+    print(
+        f"GA: {ga.generations} generations ({ga.stopped_by}), {ga.evaluations} evaluations, best J = {ga.J:.6g}, "
+        f"{'feasible' if ga.feasible else 'infeasible'} ({ga.seconds:.1f} s)"
+    )
+    if config.polish.enabled:
+        print(
+            f"IPOPT: {polished.status}, J {polished.reference_J:.6g} -> {run.metrics['J']:.6g}, largest smooth "
+            f"constraint {polished.max_constraint:.2e}, {'kept' if polished.accepted else 'GA design kept'}"
+        )
+    paths = write_results(
+        out, problem, run.to_dict(), kind="single", settings=settings, extra={"timing": {"total_seconds": elapsed}}
+    )
+    reference = evaluate(TABLE_II, problem).metrics()
+    _print_comparison(run.metrics, reference)
+    print(
+        f"wall time {elapsed:.1f} s; wrote {len(paths)} files to {out}/ (results.json, table.md/.csv/.tex, "
+        f"torque.png, urdf/)"
+    )
+    return 0 if run.feasible else 1
+
+
+def _scan(config, out: Path, resume: bool, progress: bool) -> int:
+    from ..io.results import write_results, write_scan_outputs
+    from ..model.design import TABLE_II
+    from ..model.evaluator import evaluate
+    from ..optim.scan import combination_name, run_scan, summarize_scan, weight_grid
+
+    grid = weight_grid(config.scan)
+    s = config.scan
+    print(
+        f"cfb_pin.cli.optimize --scan: {len(grid)} weight combinations (step {s.step:g}, w_I <= {s.max_inertia:g}, "
+        f"w_M <= {s.max_mass:g}){' + the torque-only design' if s.torque_only else ''}, GA "
+        f"{config.ga.population} x <= {config.ga.generations} generations, base seed {config.seed}"
+    )
+    start = time.perf_counter()
+    result = run_scan(
+        config.problem,
+        out,
+        ga_settings=config.ga,
+        polish_settings=config.polish,
+        scan_settings=s,
+        seed=config.seed,
+        resume=resume,
+        progress=progress,
+    )
+    summary = summarize_scan(result, config.problem, config.selection)
+    compromise = summary.compromise
+    compare = {"torque-only": result.torque_only.design} if result.torque_only is not None else None
+    extra = {
+        "scan": {
+            **summary.to_dict(),
+            "combinations": [e.name for e in result.entries],
+            "entries": [
+                {
+                    "name": e.name,
+                    "weights": list(e.weights.as_tuple()),
+                    "metrics": e.metrics,
+                    "design": e.design.to_dict(),
+                }
+                for e in result.entries
+            ],
+            "torque_only": None
+            if result.torque_only is None
+            else {"design": result.torque_only.design.to_dict(), "metrics": result.torque_only.metrics},
+            "fingerprint": result.fingerprint,
+        },
+        "timing": {"total_seconds": time.perf_counter() - start, "computed_combinations": result.computed},
+    }
+    weight_range = f"[0, {max(s.max_inertia, s.max_mass):g}], step {s.step:g}"
+    paths = write_results(
+        out,
+        config.problem,
+        compromise.record,
+        kind="scan",
+        settings=config.to_dict(),
+        extra=extra,
+        compare=compare,
+        weight_range=weight_range,
+    )
+    paths += write_scan_outputs(out, result.entries, summary.selection)
+    elapsed = time.perf_counter() - start
+    print(
+        f"scan: {len(result.entries)} combinations{' + torque-only' if result.torque_only else ''} "
+        f"({result.computed} computed now, the others loaded from {out / 'scan'}), "
+        f"{int(summary.selection.kept.sum())} kept with E_T < {config.selection.max_torque_rmse:g} N mm"
+    )
+    print(f"selected compromise: {combination_name(compromise.weights)} (weights {compromise.weights.as_tuple()})")
+    problem = config.problem.replace(weights=compromise.weights)
+    _print_comparison(compromise.metrics, evaluate(TABLE_II, problem).metrics())
+    for comparison in summary.comparisons:
+        label = {
+            "torque_only": "independent torque-only design (p only, structure at midpoints)",
+            "scan_torque_only": "scan's torque-only candidate (w_I = w_M = 0)",
+        }[comparison.name]
+        print(
+            f"{label}: E_T {comparison.E_T[0]:.4g} N mm; I_mean x{comparison.inertia_ratio:.3g}, "
+            f"M x{comparison.mass_ratio:.3g}, d_G x{comparison.com_offset_ratio:.3g} "
+            f"({comparison.d_G[0]:.3g} +- {comparison.d_G_sd[0]:.2g} mm vs {comparison.d_G[1]:.3g} +- "
+            f"{comparison.d_G_sd[1]:.2g} mm) relative to the compromise"
+        )
+    print(
+        f"wall time {elapsed:.1f} s; wrote {len(paths)} files to {out}/ and {len(result.entries)} combination files "
+        f"to {out / 'scan'}/"
+    )
+    return 0
+
+
+def main(argv=None) -> int:
+    """Run the command line; returns the exit status (0 ok, 1 infeasible result, 2 bad input, 130 interrupted)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    progress = not args.quiet and sys.stderr.isatty()
+    try:
+        config = _configure(args)
+        out = args.out if args.out is not None else DEFAULT_OUT["scan" if args.scan else "single"]
+        if args.scan:
+            return _scan(config, out, args.resume, progress)
+        return _single(config, out, args.resume, progress)
+    except KeyboardInterrupt as exc:
+        message = str(exc) or "interrupted"
+        print(f"\n{message}", file=sys.stderr)
+        return 130
+    except CfbPinError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,267 @@
+"""Command line: multibody validation of a design (Pinocchio, optionally MuJoCo) -> validation.json and figures.
+
+Run ``python -m cfb_pin.validate table2 --out validation/`` (or a design/results JSON instead of
+``table2``). It simulates the three input conditions of MODEL.md section 10 (or the conditions of a
+JSON file), sweeps one branch quasi-statically, checks energy conservation, optionally re-runs at half
+the time step and in MuJoCo, writes ``validation.json`` and the figures, and prints the results beside
+the paper's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from ..description.mjcf import MjcfOptions
+from ..description.urdf import ActuatorLayout
+from ..errors import CfbPinError, ConfigError
+from ..io.design_file import load_design
+from ..model.conditions import PAPER_RESPONSES, conditions_from_specs, default_conditions
+from ..model.target import Workspace
+from ..multibody.system import DEFAULT_TIME_STEP, SimulationSettings
+from ..plots import plot_diagnostics, plot_responses, plot_sweep, save_figure
+from ..validation.checks import PAPER_SWEEP_RMSE, validate_design
+
+__all__ = ["build_parser", "main", "format_table"]
+
+JSON_FILE = "validation.json"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (every option states its unit)."""
+    parser = argparse.ArgumentParser(
+        prog="python -m cfb_pin.validate",
+        description="Multibody validation of a CFB-CTE design: the antagonistic actuator in Pinocchio's "
+        "constrained dynamics under the single / opposite / same input conditions, a quasi-static "
+        "branch torque sweep, an energy check and (optionally) MuJoCo as a second engine.",
+    )
+    parser.add_argument(
+        "design",
+        nargs="?",
+        default="table2",
+        help="design preset (table2) or a design/results JSON file (default: table2)",
+    )
+    parser.add_argument("--out", default="validation", help="output folder (default: ./validation)")
+    parser.add_argument(
+        "--conditions",
+        metavar="FILE",
+        help="JSON list of conditions {name, u1, u2, duration [s], load [N mm]} replacing the defaults",
+    )
+    parser.add_argument(
+        "--ramp-time", type=float, default=1.0, help="duration of the default quintic ramps, s (default 1.0)"
+    )
+    parser.add_argument("--hold-time", type=float, default=0.5, help="hold after the ramps, s (default 0.5)")
+    parser.add_argument(
+        "--time-step",
+        type=float,
+        default=DEFAULT_TIME_STEP,
+        help=f"RK4 step of the Pinocchio simulation, s (default {DEFAULT_TIME_STEP:g})",
+    )
+    parser.add_argument(
+        "--record-interval",
+        type=float,
+        default=1e-3,
+        help="time between recorded samples (the RMSE samples), s (default 1e-3)",
+    )
+    parser.add_argument(
+        "--output-damping",
+        type=float,
+        default=None,
+        help="viscous damping of the output joint, N m s/rad "
+        f"(default {ActuatorLayout().output_damping:g}, the actuator file's)",
+    )
+    parser.add_argument(
+        "--sweep-samples",
+        type=int,
+        default=200,
+        help="flexion samples of the quasi-static sweep over [0, 1] rad (default 200)",
+    )
+    parser.add_argument("--no-sweep", action="store_true", help="skip the quasi-static sweep")
+    parser.add_argument("--no-energy", action="store_true", help="skip the energy check")
+    parser.add_argument(
+        "--check-convergence",
+        action="store_true",
+        help="re-run every condition at half the time step and report the change in q(t), rad",
+    )
+    parser.add_argument(
+        "--mujoco",
+        choices=("auto", "on", "off"),
+        default="auto",
+        help="second engine: auto runs MuJoCo if installed, on requires it, off skips it",
+    )
+    parser.add_argument(
+        "--mujoco-time-step",
+        type=float,
+        default=MjcfOptions().timestep,
+        help=f"MuJoCo time step, s (default {MjcfOptions().timestep:g})",
+    )
+    parser.add_argument("--no-figures", action="store_true", help="write validation.json only")
+    parser.add_argument("--quiet", action="store_true", help="print only the results table")
+    return parser
+
+
+def _conditions(args):
+    if args.conditions:
+        try:
+            specs = json.loads(Path(args.conditions).read_text(encoding="utf-8"))
+        except (OSError, json.JSONDecodeError) as exc:
+            raise ConfigError(
+                f"cannot read conditions file '{args.conditions}': {exc}", key="--conditions", value=args.conditions
+            ) from exc
+        if isinstance(specs, dict) and "conditions" in specs:
+            specs = specs["conditions"]
+        if not isinstance(specs, list):
+            raise ConfigError(
+                "the conditions file must hold a JSON list of conditions", key="--conditions", value=args.conditions
+            )
+        return conditions_from_specs(specs)
+    return default_conditions(args.ramp_time, args.hold_time)
+
+
+def _run_mujoco(args, design, layout, conditions, report, say):
+    from ..multibody.mujoco_engine import compare_responses, mujoco_available, simulate_condition_mujoco
+
+    if args.mujoco == "off":
+        return None, "skipped (--mujoco off)"
+    if not mujoco_available():
+        if args.mujoco == "on":
+            from ..multibody.mujoco_engine import import_mujoco
+
+            import_mujoco()  # raises OptionalDependencyError with the install hint
+        return None, "skipped: MuJoCo is not installed (pip install 'cfb_pin[mujoco]')"
+    options = MjcfOptions(timestep=args.mujoco_time_step)
+    results = {}
+    for condition in conditions:
+        say(f"MuJoCo: condition '{condition.name}'")
+        ours = report.condition(condition.name)
+        response = simulate_condition_mujoco(
+            design, condition, layout=layout, options=options, record_interval=args.record_interval
+        )
+        results[condition.name] = (response, compare_responses(ours.time, ours.q, response))
+    return results, "ran"
+
+
+def format_table(report, mujoco=None) -> str:
+    """The results table beside the paper's numbers (plain text)."""
+    lines = [
+        "Output angle q against the analytic reference (rad); paper = ADAMS (section IV.B)",
+        f"{'condition':<10} {'final q':>10} {'paper':>8} {'RMSE':>10} {'paper':>9} {'max err':>10} {'paper':>9}"
+        f" {'loop gap m':>10} {'sim s/s':>8}" + (f" {'|MJ-pin| rad':>12}" if mujoco else ""),
+    ]
+    for r in report.conditions:
+        paper = PAPER_RESPONSES.get(r.name)
+        cells = (
+            (f"{paper.final_q:>8.4f}", f"{paper.rmse:>9.3g}", f"{paper.max_error:>9.3g}")
+            if paper
+            else (f"{'-':>8}", f"{'-':>9}", f"{'-':>9}")
+        )
+        line = (
+            f"{r.name:<10} {r.final_q:>10.4f} {cells[0]} {r.rmse:>10.3g} {cells[1]} {r.max_error:>10.3g} "
+            f"{cells[2]} {r.loop_gap.max():>10.2g} {r.simulated_per_wall_second:>8.2f}"
+        )
+        if mujoco:
+            line += f" {mujoco[r.name][1]['max_abs_difference']:>12.2g}" if r.name in mujoco else f" {'-':>12}"
+        lines.append(line)
+    for r in report.conditions:
+        if r.dynamics is not None:
+            d = r.dynamics
+            lines.append(
+                f"  {r.name}: output linearised at the end (carriers held): I_eff {d.inertia:.3g} kg m^2, "
+                f"K_q {d.stiffness:.4g} N mm/rad (analytic {d.analytic_stiffness:.4g}), "
+                f"f_n {d.natural_frequency:.3g} Hz, damping ratio {d.damping_ratio:.3g}"
+            )
+    if report.convergence:
+        worst = max(c.max_difference for c in report.convergence)
+        lines.append(
+            f"step halving ({report.settings.time_step:g} s -> {report.settings.time_step / 2:g} s): "
+            f"max |dq| = {worst:.2g} rad"
+        )
+    if report.sweep is not None:
+        s = report.sweep
+        lines.append(
+            f"quasi-static sweep: max |tau_multibody - tau_B| = {s.max_difference:.2g} N mm over "
+            f"{s.flexion.size} flexions; RMSE to target {s.rmse_to_target:.4g} N mm "
+            f"(analytic {s.analytic_rmse_to_target:.4g}; paper ADAMS {PAPER_SWEEP_RMSE} for its design)"
+        )
+    if report.energy is not None:
+        e = report.energy
+        lines.append(
+            f"energy (no damping, carriers held, {e.time[-1]:g} s): max |E - E0| / E0 = "
+            f"{e.max_relative_drift:.2g} (E0 = {e.initial_energy:.4g} J)"
+        )
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    """Entry point; returns the process exit code (0 success, 2 bad input)."""
+    args = build_parser().parse_args(argv)
+    say = (lambda message: None) if args.quiet else (lambda message: print(f"[validate] {message}", file=sys.stderr))
+    try:
+        design = load_design(args.design)
+        for key in ("time_step", "record_interval", "mujoco_time_step", "ramp_time"):
+            if not getattr(args, key) > 0:
+                raise ConfigError(
+                    f"--{key.replace('_', '-')} must be > 0, got {getattr(args, key)}",
+                    key=f"--{key.replace('_', '-')}",
+                    value=getattr(args, key),
+                )
+        layout = ActuatorLayout() if args.output_damping is None else ActuatorLayout(output_damping=args.output_damping)
+        settings = SimulationSettings(time_step=args.time_step, record_interval=args.record_interval)
+        conditions = _conditions(args)
+        workspace = Workspace(0.0, 1.0, args.sweep_samples)
+        report = validate_design(
+            design,
+            conditions,
+            layout=layout,
+            settings=settings,
+            sweep=not args.no_sweep,
+            energy=not args.no_energy,
+            convergence=args.check_convergence,
+            workspace=workspace,
+            progress=say,
+        )
+        mujoco, mujoco_status = _run_mujoco(args, design, layout, conditions, report, say)
+    except CfbPinError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    document = report.to_dict()
+    document["paper"] = {name: vars(p) for name, p in PAPER_RESPONSES.items()}
+    document["paper"]["sweep_rmse_nmm"] = PAPER_SWEEP_RMSE
+    document["mujoco"] = {
+        "status": mujoco_status,
+        "conditions": {}
+        if not mujoco
+        else {
+            name: {
+                "summary": response.summary(),
+                "comparison_with_pinocchio": comparison,
+                "series": {
+                    "time": response.time.tolist(),
+                    "q": response.q.tolist(),
+                    "loop_gap": response.loop_gap.tolist(),
+                },
+            }
+            for name, (response, comparison) in mujoco.items()
+        },
+    }
+    (out / JSON_FILE).write_text(json.dumps(document, indent=1) + "\n", encoding="utf-8")
+    written = [out / JSON_FILE]
+    if not args.no_figures:
+        second = {name: (r.time, r.q) for name, (r, _) in mujoco.items()} if mujoco else None
+        written += save_figure(plot_responses(report.conditions, second), out / "responses")
+        written += save_figure(plot_diagnostics(report.conditions), out / "diagnostics")
+        if report.sweep is not None:
+            written += save_figure(plot_sweep(report.sweep), out / "sweep")
+    print(format_table(report, mujoco))
+    if not mujoco:
+        print(f"MuJoCo: {mujoco_status}")
+    say("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,321 @@
+"""MJCF (MuJoCo XML) of the antagonistic actuator.
+
+Body for body the same mechanism as :func:`cfb_pin.description.urdf.actuator_urdf`.
+
+Body, joint and site names follow the URDF (see :mod:`cfb_pin.description.urdf`): joint-less root body ``base``;
+bodies ``output``, ``carrier_i`` and ``branch_i_{ground,l2,l1,l3,oldham_disc,oldham_hub}`` with the hinge/slide
+joints ``output``, ``carrier_i``, ``branch_i_hinge_{O,P,E}``, ``branch_i_oldham_{x,y}``. Since MJCF has no fixed
+joints, the spring frames are sites ``branch_i_spring_E`` (on the ground body) and ``branch_i_spring_P`` (on
+l2). The loops are ``<equality>`` elements in the ``site1``/``site2`` form, which both MuJoCo and Pinocchio's
+MJCF loader read correctly: ``<connect name="branch_i_hinge_Q">`` between sites ``branch_i_hinge_Q_1`` (on l1)
+and ``branch_i_hinge_Q_2`` (on l3), and ``<weld name="branch_i_oldham_weld">`` between sites
+``branch_i_oldham_weld_1`` (on l1) and ``branch_i_oldham_weld_2`` (on the Oldham hub). The spring is a spatial
+tendon ``branch_i_spring`` through the two spring sites with ``stiffness`` (N/m) and ``springlength`` (m);
+the output joint carries the layout's damping. Everything is wrapped in one joint-less root body because
+Pinocchio's loader reads only the first body under ``<worldbody>``. SI units; contacts are off.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..errors import ConfigError
+from ..model.design import PARAMETER_NAMES, PARAMETER_UNITS, Design
+from ..model.mass_properties import Material
+from ..units import mm_to_m, n_per_mm_to_n_per_m
+from .urdf import ACTUATOR_BRANCH_PREFIXES, COLOURS, ActuatorLayout, BodyInertia, actuator_parts, format_number
+
+__all__ = ["MJCF_FILE", "MjcfOptions", "actuator_mjcf", "write_mjcf"]
+
+MJCF_FILE = "vsa.xml"
+
+
+def _vec(values) -> str:
+    return " ".join(format_number(v) for v in values)
+
+
+def _yaw_quaternion(angle: float) -> tuple[float, float, float, float]:
+    """(w, x, y, z) of a rotation by ``angle`` rad about z."""
+    return (math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2))
+
+
+#: Rotation by pi about x (w, x, y, z): mounts branch 1 mirrored about the x axis.
+MIRROR_QUATERNION = (0.0, 1.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class MjcfOptions:
+    """Simulation settings written into the MJCF.
+
+    Attributes:
+        timestep: Integration step, s.
+        solref: (time constant s, damping ratio) of the loop equality constraints.
+        solimp: (d0, d_width, width m) impedance of the loop equality constraints; values of d near 1 make
+            MuJoCo's soft constraints stiffer (under the spring load the weld of a light coupler still
+            opens by ~1e-4 rad at the defaults).
+        gravity: Gravity vector, m/s^2 (default zero: every joint axis is along z, so gravity along z does no
+            work, and the URDF carries no gravity either).
+        carrier_servo_gain: If given, a ``<position>`` actuator ``carrier_i_servo`` with this kp (N m/rad)
+            drives each carrier joint; None leaves the carriers to be prescribed by the simulation.
+        integrator: MuJoCo integrator name.
+    """
+
+    timestep: float = 1e-4
+    solref: tuple[float, float] = (5e-4, 1.0)
+    solimp: tuple[float, float, float] = (0.99, 0.999, 0.001)
+    gravity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    carrier_servo_gain: float | None = None
+    integrator: str = "implicitfast"
+
+    def __post_init__(self):
+        if not (isinstance(self.timestep, (int, float)) and math.isfinite(self.timestep) and self.timestep > 0):
+            raise ConfigError(
+                f"MjcfOptions.timestep must be > 0 s, got {self.timestep!r}", key="mjcf.timestep", value=self.timestep
+            )
+        solref = tuple(self.solref)
+        if len(solref) != 2 or not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in solref):
+            raise ConfigError(
+                f"MjcfOptions.solref must be two positive numbers (s, -), got {self.solref!r}",
+                key="mjcf.solref",
+                value=self.solref,
+            )
+        solimp = tuple(self.solimp)
+        if (
+            len(solimp) != 3
+            or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in solimp)
+            or not (0 < solimp[0] < 1 and 0 < solimp[1] < 1 and solimp[2] > 0)
+        ):
+            raise ConfigError(
+                f"MjcfOptions.solimp must be (d0, d_width, width) with 0 < d < 1 and width > 0, got {self.solimp!r}",
+                key="mjcf.solimp",
+                value=self.solimp,
+            )
+        gravity = tuple(self.gravity)
+        if len(gravity) != 3 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in gravity):
+            raise ConfigError(
+                f"MjcfOptions.gravity must be three finite numbers (m/s^2), got {self.gravity!r}",
+                key="mjcf.gravity",
+                value=self.gravity,
+            )
+        gain = self.carrier_servo_gain
+        if gain is not None and not (isinstance(gain, (int, float)) and math.isfinite(gain) and gain > 0):
+            raise ConfigError(
+                f"MjcfOptions.carrier_servo_gain must be > 0 N m/rad or None, got {gain!r}",
+                key="mjcf.carrier_servo_gain",
+                value=gain,
+            )
+        integrators = ("Euler", "RK4", "implicit", "implicitfast")
+        if self.integrator not in integrators:
+            raise ConfigError(
+                f"MjcfOptions.integrator must be one of {', '.join(integrators)}, got {self.integrator!r}",
+                key="mjcf.integrator",
+                value=self.integrator,
+            )
+        object.__setattr__(self, "solref", solref)
+        object.__setattr__(self, "solimp", solimp)
+        object.__setattr__(self, "gravity", gravity)
+
+
+def _sub(parent, tag, **attributes):
+    return ET.SubElement(parent, tag, {k.rstrip("_"): v for k, v in attributes.items()})
+
+
+def _body(parent, name, pos=(0.0, 0.0, 0.0), quat=(1.0, 0.0, 0.0, 0.0)):
+    return _sub(parent, "body", name=name, pos=_vec(pos), quat=_vec(quat))
+
+
+def _inertial(body, inertia: BodyInertia):
+    _sub(
+        body, "inertial", pos=_vec(inertia.centre), mass=format_number(inertia.mass), diaginertia=_vec(inertia.inertia)
+    )
+
+
+def _massless(body):
+    """An explicit zero inertia (Pinocchio's MJCF loader refuses bodies without inertia or geom mass)."""
+    _sub(body, "inertial", pos="0 0 0", mass="0", diaginertia="0 0 0")
+
+
+def _box(body, name, length, width, thickness, colour):
+    _sub(
+        body,
+        "geom",
+        name=name,
+        type="box",
+        size=_vec((length / 2, width / 2, thickness / 2)),
+        pos=_vec((length / 2, 0.0, 0.0)),
+        rgba=COLOURS[colour],
+    )
+
+
+def _cylinder(body, name, radius, thickness, colour):
+    _sub(body, "geom", name=name, type="cylinder", size=_vec((radius, thickness / 2)), rgba=COLOURS[colour])
+
+
+def _branch(parent, parts, prefix: str, index: int):
+    """The bodies of one branch under its carrier body; returns the coupler body (for the weld site)."""
+    branch = parts.branch
+    d = branch.design
+    l1, l2, l3, l4, b, t = (mm_to_m(v) for v in (d.l1, d.l2, d.l3, d.l4, d.b, d.t))
+    quat = MIRROR_QUATERNION if index == 0 else (1.0, 0.0, 0.0, 0.0)
+    ground = _body(parent, f"{prefix}ground", (0.0, 0.0, parts.plane_z[index]), quat)
+    _inertial(ground, branch.inertias["ground"])
+    _box(ground, f"{prefix}ground_bar", l4, b, t, "ground")
+    _sub(ground, "site", name=f"{prefix}spring_E", pos=_vec((l4, 0.0, 0.0)))
+
+    link_l2 = _body(ground, f"{prefix}l2", quat=_yaw_quaternion(branch.theta0))
+    _sub(link_l2, "joint", name=f"{prefix}hinge_O", type="hinge", axis="0 0 1")
+    _inertial(link_l2, branch.inertias["l2"])
+    _box(link_l2, f"{prefix}l2_bar", l2, b, t, "l2")
+    _cylinder(link_l2, f"{prefix}l2_gear", mm_to_m(branch.gear[1]), mm_to_m(d.t_g), "gear")
+    _sub(link_l2, "site", name=f"{prefix}spring_P", pos=_vec((l2, 0.0, 0.0)))
+
+    coupler = _body(link_l2, f"{prefix}l1", (l2, 0.0, 0.0), _yaw_quaternion(branch.phi0 - branch.theta0))
+    _sub(coupler, "joint", name=f"{prefix}hinge_P", type="hinge", axis="0 0 1")
+    _inertial(coupler, branch.inertias["l1"])
+    _box(coupler, f"{prefix}l1_bar", l1, b, t, "l1")
+    _sub(coupler, "site", name=f"{prefix}hinge_Q_1", pos=_vec((l1, 0.0, 0.0)))
+    _sub(coupler, "site", name=f"{prefix}oldham_weld_1")
+
+    rocker = _body(ground, f"{prefix}l3", (l4, 0.0, 0.0), _yaw_quaternion(branch.psi0))
+    _sub(rocker, "joint", name=f"{prefix}hinge_E", type="hinge", axis="0 0 1")
+    _inertial(rocker, branch.inertias["l3"])
+    _box(rocker, f"{prefix}l3_bar", l3, b, t, "l3")
+    _sub(
+        rocker,
+        "site",
+        name=f"{prefix}hinge_Q_2",
+        pos=_vec((l3, 0.0, 0.0)),
+        quat=_vec(_yaw_quaternion(branch.phi0 - branch.psi0)),
+    )
+
+
+def _multiply(a, b) -> tuple[float, float, float, float]:
+    """Quaternion product a b, (w, x, y, z)."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    )
+
+
+def actuator_mjcf(
+    design: Design,
+    *,
+    layout: ActuatorLayout | None = None,
+    material: Material | None = None,
+    options: MjcfOptions | None = None,
+    name: str = "cfb_vsa",
+) -> str:
+    """MJCF text of the antagonistic actuator (same bodies, inertias and zero configuration as the URDF).
+
+    Args:
+        design: The design of both branches (mm, rad, N/mm).
+        layout: Output disc, Oldham parts, branch planes and output damping (as for the URDF).
+        material: Material (default aluminium).
+        options: Time step, constraint softness, gravity and optional carrier servos (:class:`MjcfOptions`).
+        name: The ``<mujoco model>`` name.
+
+    Raises:
+        DesignError: The design cannot be installed.
+    """
+    layout = ActuatorLayout() if layout is None else layout
+    options = MjcfOptions() if options is None else options
+    parts = actuator_parts(design, layout, material)
+    root = ET.Element("mujoco", model=name)
+    values = ", ".join(
+        f"{n}={format_number(getattr(design, n))} {PARAMETER_UNITS[n]}".rstrip(" -") for n in PARAMETER_NAMES
+    )
+    root.append(
+        ET.Comment(
+            f" Antagonistic CFB-CTE actuator generated by cfb_pin.mjcf from the design {values}. "
+            f"SI units. Zero configuration = installed pose. "
+        )
+    )
+    _sub(root, "compiler", angle="radian", inertiafromgeom="false", autolimits="true")
+    _sub(
+        root,
+        "option",
+        timestep=format_number(options.timestep),
+        gravity=_vec(options.gravity),
+        integrator=options.integrator,
+    )
+    default = _sub(root, "default")
+    _sub(default, "geom", contype="0", conaffinity="0")
+    _sub(default, "equality", solref=_vec(options.solref), solimp=_vec(options.solimp))
+    world = _sub(root, "worldbody")
+    base = _body(world, "base")
+    _massless(base)
+
+    output = _body(base, "output")
+    _sub(output, "joint", name="output", type="hinge", axis="0 0 1", damping=format_number(layout.output_damping))
+    _inertial(output, parts.output)
+    _cylinder(output, "output_disc", *parts.output_size, "output")
+    for index, prefix in enumerate(ACTUATOR_BRANCH_PREFIXES):
+        xyz, _ = parts.coupler_mounts[index]
+        mount = MIRROR_QUATERNION if index == 0 else (1.0, 0.0, 0.0, 0.0)
+        # The coupler frame at installation: the branch mount, then the coupler angle phi0 in the branch plane.
+        disc = _body(output, f"{prefix}oldham_disc", xyz, _multiply(mount, _yaw_quaternion(parts.branch.phi0)))
+        _sub(disc, "joint", name=f"{prefix}oldham_x", type="slide", axis="1 0 0")
+        _inertial(disc, parts.oldham)
+        _cylinder(disc, f"{prefix}oldham_disc", *parts.oldham_size, "oldham")
+        hub = _body(disc, f"{prefix}oldham_hub")
+        _sub(hub, "joint", name=f"{prefix}oldham_y", type="slide", axis="0 1 0")
+        _inertial(hub, parts.oldham)
+        _cylinder(hub, f"{prefix}oldham_hub", *parts.oldham_size, "oldham")
+        _sub(hub, "site", name=f"{prefix}oldham_weld_2")
+    for index, prefix in enumerate(ACTUATOR_BRANCH_PREFIXES):
+        carrier = _body(base, f"carrier_{index + 1}")
+        _sub(carrier, "joint", name=f"carrier_{index + 1}", type="hinge", axis="0 0 1")
+        _massless(carrier)
+        _branch(carrier, parts, prefix, index)
+
+    equality = _sub(root, "equality")
+    tendon = _sub(root, "tendon")
+    stiffness = n_per_mm_to_n_per_m(design.k)
+    rest = mm_to_m(parts.branch.rest_length)
+    for prefix in ACTUATOR_BRANCH_PREFIXES:
+        _sub(equality, "connect", name=f"{prefix}hinge_Q", site1=f"{prefix}hinge_Q_1", site2=f"{prefix}hinge_Q_2")
+        _sub(
+            equality,
+            "weld",
+            name=f"{prefix}oldham_weld",
+            site1=f"{prefix}oldham_weld_1",
+            site2=f"{prefix}oldham_weld_2",
+        )
+        spring = _sub(
+            tendon,
+            "spatial",
+            name=f"{prefix}spring",
+            stiffness=format_number(stiffness),
+            springlength=format_number(rest),
+        )
+        _sub(spring, "site", site=f"{prefix}spring_E")
+        _sub(spring, "site", site=f"{prefix}spring_P")
+    if options.carrier_servo_gain is not None:
+        actuators = _sub(root, "actuator")
+        for index in (1, 2):
+            _sub(
+                actuators,
+                "position",
+                name=f"carrier_{index}_servo",
+                joint=f"carrier_{index}",
+                kp=format_number(options.carrier_servo_gain),
+            )
+    ET.indent(root, space="  ")
+    return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def write_mjcf(design: Design, folder: str | os.PathLike, **kwargs) -> Path:
+    """Write ``vsa.xml`` into ``folder`` (keyword arguments as for :func:`actuator_mjcf`); return its path."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / MJCF_FILE
+    path.write_text(actuator_mjcf(design, **kwargs), encoding="utf-8")
+    return path

@@ -1,0 +1,68 @@
+"""Exceptions raised by cfb_pin, each carrying the context needed to fix the input."""
+
+from __future__ import annotations
+
+__all__ = [
+    "CfbPinError",
+    "DesignError",
+    "ConfigError",
+    "UrdfError",
+    "OptionalDependencyError",
+]
+
+
+class CfbPinError(Exception):
+    """Base class of every error raised by cfb_pin."""
+
+
+class DesignError(CfbPinError, ValueError):
+    """A design vector is malformed or outside its allowed range.
+
+    Attributes:
+        parameter: Name of the offending parameter (or ``None`` for shape errors).
+        value: The value that was given.
+        allowed: Human-readable description of the allowed values.
+    """
+
+    def __init__(self, message: str, parameter: str | None = None, value=None, allowed: str | None = None):
+        super().__init__(message)
+        self.parameter = parameter
+        self.value = value
+        self.allowed = allowed
+
+
+class ConfigError(CfbPinError, ValueError):
+    """A problem configuration (weights, target, workspace, bounds, GA settings) is invalid.
+
+    Attributes:
+        key: The configuration key at fault.
+        value: The value that was given.
+    """
+
+    def __init__(self, message: str, key: str | None = None, value=None):
+        super().__init__(message)
+        self.key = key
+        self.value = value
+
+
+class UrdfError(CfbPinError, ValueError):
+    """A URDF/MJCF description cannot be turned into a cfb_pin multibody model.
+
+    Attributes:
+        element: The XML element (tag/name) at fault, if known.
+    """
+
+    def __init__(self, message: str, element: str | None = None):
+        super().__init__(message)
+        self.element = element
+
+
+class OptionalDependencyError(CfbPinError, ImportError):
+    """An optional backend is missing; the message names the pip extra that provides it."""
+
+    def __init__(self, package: str, extra: str):
+        super().__init__(
+            f"The optional dependency '{package}' is not installed. Install it with: pip install 'cfb_pin[{extra}]'"
+        )
+        self.package = package
+        self.extra = extra

@@ -1,0 +1,1 @@
+"""Files: atomic writes, design files, results folders, the report of a results folder."""

@@ -1,0 +1,283 @@
+"""Regenerate every figure and table of the paper from an optimization results folder.
+
+Input: a folder written by ``python -m cfb_pin.optimize`` (a scan: ``--scan``, or a single run) and,
+optionally, the ``validation.json`` of ``python -m cfb_pin.validate`` for its design. Output (PNG and
+PDF each): ``heatmaps`` and ``pareto`` (scan), ``torque_fidelity`` (scan + validation), ``responses``
+(validation), ``torque_fit``, ``torque_model``, ``mechanism_branch``, ``mechanism_actuator``,
+``stiffness_map``, the animation ``flexion_sweep.gif``, and the Table II reproduction
+``table2.md`` / ``table2.tex``. Every figure is drawn from the numbers in those files (or from the
+package's model evaluated on the designs they hold); nothing is typed in by hand.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .. import plots
+from ..errors import ConfigError
+from ..model.design import Design
+from ..model.evaluator import evaluate
+from ..model.problem import Problem, Weights
+from ..optim.config import config_from_dict
+from ..optim.selection import com_offsets
+from .atomic import write_json_atomic, write_text_atomic
+from .results import parameter_table, table_latex, table_markdown
+
+__all__ = ["ResultsFolder", "ResponseSeries", "Report", "load_results", "load_responses", "scan_rows", "build_report"]
+
+
+@dataclass(frozen=True)
+class ResultsFolder:
+    """What an optimization results folder holds.
+
+    Attributes:
+        folder: The folder.
+        document: Its results.json.
+        problem: The design problem the results were computed on (weights of the design).
+        design: The (compromise) design.
+        torque_only: The independent torque-only design, if the folder is a scan.
+    """
+
+    folder: Path
+    document: dict
+    problem: Problem
+    design: Design
+    torque_only: Design | None
+
+    @property
+    def is_scan(self) -> bool:
+        return self.document.get("kind") == "scan" and "scan" in self.document
+
+
+def load_results(folder) -> ResultsFolder:
+    """Read ``folder/results.json`` (raises ConfigError naming the file if it is missing or not a results file)."""
+    folder = Path(folder)
+    path = folder / "results.json"
+    if not path.is_file():
+        raise ConfigError(
+            f"{path} not found: give a folder written by python -m cfb_pin.optimize", key="results", value=str(folder)
+        )
+    document = json.loads(path.read_text(encoding="utf-8"))
+    for key in ("design", "weights", "problem"):
+        if key not in document:
+            raise ConfigError(f"{path} has no '{key}' key: not a cfb_pin results file", key=key, value=str(path))
+    problem = config_from_dict(document["problem"]).problem
+    w = document["weights"]
+    problem = problem.replace(weights=Weights(w["torque"], w["inertia"], w["mass"]))
+    torque_only = None
+    if document.get("kind") == "scan" and document.get("scan", {}).get("torque_only"):
+        torque_only = Design.from_dict(document["scan"]["torque_only"]["design"])
+    return ResultsFolder(folder, document, problem, Design.from_dict(document["design"]), torque_only)
+
+
+def scan_rows(document: dict) -> list[dict]:
+    """One row per scan combination (weights, E_T, I_mean, M, d_G, J, selected) from a scan results.json."""
+    scan = document["scan"]
+    selected = scan["selection"]["index"]
+    rows = []
+    for i, entry in enumerate(scan["entries"]):
+        w_t, w_i, w_m = entry["weights"]
+        m = entry["metrics"]
+        rows.append(
+            {
+                "w_T": w_t,
+                "w_I": w_i,
+                "w_M": w_m,
+                "E_T": m["E_T"],
+                "I_mean": m["I_mean"],
+                "M": m["M"],
+                "d_G": m["d_G"],
+                "J": m["J"],
+                "selected": i == selected,
+            }
+        )
+    return rows
+
+
+@dataclass(frozen=True)
+class ResponseSeries:
+    """One condition's multibody and reference joint angle, as stored in validation.json.
+
+    Attributes:
+        name: Condition name.
+        time: s.
+        q: Multibody output angle, rad.
+        q_reference: Analytic reference, rad.
+        error: q - q_reference, rad.
+        rmse, max_error: From the stored summary, rad.
+    """
+
+    name: str
+    time: np.ndarray
+    q: np.ndarray
+    q_reference: np.ndarray
+    error: np.ndarray
+    rmse: float
+    max_error: float
+
+
+def load_responses(validation: dict) -> tuple[list[ResponseSeries], dict]:
+    """(responses per condition, {condition: (time, q)} of MuJoCo if stored) from a validation.json document."""
+    responses = []
+    for name, entry in validation["conditions"].items():
+        series = entry["series"]
+        q, reference = np.asarray(series["q"]), np.asarray(series["q_reference"])
+        responses.append(
+            ResponseSeries(
+                name,
+                np.asarray(series["time"]),
+                q,
+                reference,
+                q - reference,
+                float(entry["summary"]["rmse"]),
+                float(entry["summary"]["max_error"]),
+            )
+        )
+    mujoco = {
+        name: (np.asarray(c["series"]["time"]), np.asarray(c["series"]["q"]))
+        for name, c in (validation.get("mujoco") or {}).get("conditions", {}).items()
+    }
+    return responses, mujoco
+
+
+@dataclass(frozen=True)
+class Report:
+    """What :func:`build_report` wrote and the data each figure was drawn from.
+
+    Attributes:
+        files: Paths written.
+        data: ``{figure stem: {series name: list of numbers}}``, also written as ``report.json``.
+        notes: Figures skipped and why.
+    """
+
+    files: tuple
+    data: dict = field(repr=False)
+    notes: tuple = ()
+
+
+def build_report(results_folder, out=None, validation=None) -> Report:
+    """Write every figure and the Table II reproduction for a results folder.
+
+    Args:
+        results_folder: A folder written by ``python -m cfb_pin.optimize``.
+        out: Output folder (default ``results_folder/figures``).
+        validation: Path of a validation.json for the folder's design (default
+            ``results_folder/validation/validation.json`` if it exists). Without it the multibody
+            figures (responses, fidelity) are skipped with a note.
+    """
+    results = load_results(results_folder)
+    out = Path(out) if out is not None else results.folder / "figures"
+    out.mkdir(parents=True, exist_ok=True)
+    design, problem = results.design, results.problem
+    evaluation = evaluate(design, problem)
+    files, data, notes = [], {}, []
+
+    def save(figure, stem, series):
+        files.extend(plots.save_figure(figure, out / stem))
+        data[stem] = {k: np.asarray(v, dtype=float).tolist() for k, v in series.items()}
+
+    validation_path = Path(validation) if validation is not None else results.folder / "validation" / "validation.json"
+    validation_doc = json.loads(validation_path.read_text(encoding="utf-8")) if validation_path.is_file() else None
+    if validation_doc is not None and validation_doc.get("design") != design.to_dict():
+        raise ConfigError(
+            f"{validation_path} validates a different design than {results.folder}/results.json",
+            key="validation",
+            value=str(validation_path),
+        )
+
+    weight_range = "[0, 0.5], step 0.1" if results.is_scan else "given"
+    rows = parameter_table(design, problem.weights, evaluation, problem, weight_range)
+    files.append(write_text_atomic(out / "table2.md", table_markdown(rows)))
+    files.append(write_text_atomic(out / "table2.tex", table_latex(rows)))
+
+    if results.is_scan:
+        combos = scan_rows(results.document)
+        save(
+            plots.plot_weight_heatmaps(combos),
+            "heatmaps",
+            {key: [r[key] for r in combos] for key in ("w_I", "w_M", "E_T", "I_mean", "M", "d_G")},
+        )
+        save(
+            plots.plot_pareto(combos),
+            "pareto",
+            {"I_mean": [r["I_mean"] for r in combos], "E_T": [r["E_T"] for r in combos]},
+        )
+    else:
+        notes.append("heatmaps, pareto: the folder holds a single run, not a scan (python -m cfb_pin.optimize --scan)")
+
+    save(
+        plots.plot_torque_fit(evaluation),
+        "torque_fit",
+        {"flexion": evaluation.flexion, "torque": evaluation.torque, "target": evaluation.target_torque},
+    )
+    save(
+        plots.plot_torque_model(evaluation),
+        "torque_model",
+        {"flexion": evaluation.flexion, "torque": evaluation.torque, "stiffness": evaluation.samples["stiffness"]},
+    )
+    save(plots.draw_branch(design, (0.0, 0.5, 1.0)), "mechanism_branch", {"flexions": [0.0, 0.5, 1.0]})
+    save(plots.draw_actuator(design, 0.697, 0.0, 0.3485), "mechanism_actuator", {"u1_u2_q": [0.697, 0.0, 0.3485]})
+    figure, grid = plots.plot_stiffness_map(design, problem.target, problem.workspace)
+    save(
+        figure,
+        "stiffness_map",
+        {
+            "preload": grid.preload,
+            "output": grid.output,
+            "stiffness_at_q0": grid.stiffness[int(np.argmin(np.abs(grid.output)))],
+        },
+    )
+    files.append(
+        plots.animate_flexion(
+            design,
+            out / "flexion_sweep.gif",
+            np.r_[
+                np.linspace(problem.workspace.start, problem.workspace.stop, 20),
+                np.linspace(problem.workspace.stop, problem.workspace.start, 20),
+            ],
+        )
+    )
+
+    if validation_doc is None:
+        notes.append(
+            f"responses, torque_fidelity: no validation.json at {validation_path} "
+            "(python -m cfb_pin.validate RESULTS/results.json --out RESULTS/validation)"
+        )
+    else:
+        responses, mujoco = load_responses(validation_doc)
+        save(
+            plots.plot_responses(responses, mujoco or None),
+            "responses",
+            {**{f"{r.name}_q": r.q for r in responses}, **{f"{r.name}_reference": r.q_reference for r in responses}},
+        )
+        sweep = validation_doc.get("sweep")
+        if results.torque_only is not None and sweep:
+            only = evaluate(results.torque_only, problem)
+            density = problem.material.density
+            figure = plots.plot_torque_fidelity(
+                evaluation,
+                only,
+                sweep["series"]["flexion"],
+                sweep["series"]["torque"],
+                com_offsets(evaluation, density),
+                com_offsets(only, density),
+            )
+            save(
+                figure,
+                "torque_fidelity",
+                {
+                    "flexion": evaluation.flexion,
+                    "analytic": evaluation.torque,
+                    "multibody_flexion": sweep["series"]["flexion"],
+                    "multibody": sweep["series"]["torque"],
+                    "cost_ratios": [evaluation.I_mean / only.I_mean, evaluation.M / only.M, evaluation.d_G / only.d_G],
+                },
+            )
+        else:
+            notes.append("torque_fidelity: needs a scan (torque-only design) and the validation sweep")
+    files.append(write_json_atomic(out / "report.json", {"data": data, "notes": notes, "results": str(results.folder)}))
+    return Report(tuple(files), data, tuple(notes))

@@ -1,0 +1,232 @@
+"""Objective J, its three terms and every feasibility condition as a signed margin (MODEL.md s. 7-8).
+
+The per-sample quantities form one CasADi function of (flexion, design, problem parameters); the
+design-level metrics map it over the workspace samples. Margins are <= 0 when satisfied; the
+total violation is the sum of their positive parts.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import casadi as ca
+import numpy as np
+
+from .geometry import installation, installation_from_vector, pose, safe_norm, unpack
+from .mass_properties import centre_of_mass, components, equivalent_inertia, gear_hole_margin, total_mass
+from .problem import PROBLEM_PARAMETER_NAMES
+from .torque import branch_stiffness, branch_torque
+
+__all__ = [
+    "SAMPLE_OUTPUTS",
+    "LEAN_SAMPLE_OUTPUTS",
+    "CONSTRAINT_NAMES",
+    "CONSTRAINT_UNITS",
+    "METRIC_NAMES",
+    "sample_function",
+    "design_metrics",
+]
+
+#: Outputs of :func:`sample_function` with ``full=True``, one row each.
+SAMPLE_OUTPUTS = (
+    "torque",
+    "stiffness",
+    "spring_length",
+    "Px",
+    "Py",
+    "Qx",
+    "Qy",
+    "theta",
+    "psi",
+    "phi",
+    "closure_residual",
+    "discriminant",
+    "crossing_eq",
+    "crossing_op",
+    "sin_input",
+    "sin_coupler",
+    "equivalent_inertia",
+    "com_x",
+    "com_y",
+)
+#: The subset the objective and constraints need (the lean function of the batch evaluator).
+LEAN_SAMPLE_OUTPUTS = (
+    "torque",
+    "discriminant",
+    "crossing_eq",
+    "crossing_op",
+    "sin_input",
+    "sin_coupler",
+    "equivalent_inertia",
+    "com_x",
+    "com_y",
+)
+
+#: Feasibility margins (<= 0 feasible), in order.
+CONSTRAINT_NAMES = (
+    "shortest_link",  # max(l1 - l2, l1 - l3, l1 - l4), mm
+    "grashof",  # l1 + l4 - (l2 + l3), mm
+    "spring_length",  # |l0 - l_nominal| - tolerance, mm
+    "installation_closure",  # -discriminant of Q0 (dimensionless)
+    "installation_crossed",  # crossing margin at installation (dimensionless)
+    "closure",  # max_j -discriminant_j
+    "crossed",  # max_j crossing margin_j
+    "dead_point_input",  # max_j sin^2(20 deg) - sin^2(psi - theta)
+    "dead_point_coupler",  # max_j sin^2(20 deg) - sin^2(psi - phi)
+    "gear_hole",  # r_h / r_p - 0.8
+)
+CONSTRAINT_UNITS = {
+    "shortest_link": "mm",
+    "grashof": "mm",
+    "spring_length": "mm",
+    "installation_closure": "-",
+    "installation_crossed": "-",
+    "closure": "-",
+    "crossed": "-",
+    "dead_point_input": "-",
+    "dead_point_coupler": "-",
+    "gear_hole": "-",
+}
+
+#: Scalar metrics of :func:`design_metrics`, in order; the margins follow them.
+METRIC_NAMES = (
+    "J",
+    "J_T",
+    "J_I",
+    "J_M",
+    "E_T",
+    "I_mean",
+    "M",
+    "d_G",
+    "l0",
+    "violation",
+    "feasible",
+    "penalized",
+)
+
+
+def _param(params, name):
+    return params[PROBLEM_PARAMETER_NAMES.index(name)]
+
+
+@functools.cache
+def sample_function(full: bool = True) -> ca.Function:
+    """Per-sample quantities as a CasADi SX function of (flexion, x[11], installation[5], params).
+
+    ``installation`` is :meth:`Installation.vector` of the design, computed once per design. Rows are
+    SAMPLE_OUTPUTS (``full``) or LEAN_SAMPLE_OUTPUTS.
+    """
+    flexion = ca.SX.sym("flexion")
+    x = ca.SX.sym("x", 11)
+    install_vector = ca.SX.sym("installation", 5)
+    params = ca.SX.sym("params", len(PROBLEM_PARAMETER_NAMES))
+    install = installation_from_vector(install_vector)
+    current = pose(flexion, x, install)
+    parts = components(current, x, _param(params, "density"))
+    com = centre_of_mass(parts)
+    p = unpack(x)
+    values = {
+        "torque": branch_torque(flexion, x, install),
+        "discriminant": current.discriminant,
+        "crossing_eq": current.crossing_margins[0],
+        "crossing_op": current.crossing_margins[1],
+        "sin_input": current.sin_input,
+        "sin_coupler": current.sin_coupler,
+        "equivalent_inertia": equivalent_inertia(parts),
+        "com_x": com[0],
+        "com_y": com[1],
+    }
+    if full:
+        values.update(
+            {
+                "stiffness": branch_stiffness(flexion, x, install),
+                "spring_length": safe_norm(current.P - ca.vertcat(p.l4, 0)),
+                "Px": current.P[0],
+                "Py": current.P[1],
+                "Qx": current.Q[0],
+                "Qy": current.Q[1],
+                "theta": current.theta,
+                "psi": current.psi,
+                "phi": current.phi,
+                "closure_residual": current.closure_residual,
+            }
+        )
+    names = SAMPLE_OUTPUTS if full else LEAN_SAMPLE_OUTPUTS
+    return ca.Function(
+        "cfb_sample" + ("_full" if full else ""),
+        [flexion, x, install_vector, params],
+        [ca.vertcat(*[values[n] for n in names])],
+        ["flexion", "x", "installation", "params"],
+        ["sample"],
+    )
+
+
+def design_metrics(x, weights, params, flexions, full: bool = False):
+    """Design-level metrics as SX expressions (the per-sample function is inlined at each sample).
+
+    Args:
+        x: Design vector (SX 11x1).
+        weights: (w_T, w_I, w_M) (SX 3x1).
+        params: Problem parameters (SX, order of PROBLEM_PARAMETER_NAMES).
+        flexions: The workspace samples, rad (numbers, fixed at graph construction).
+        full: Compute every row of SAMPLE_OUTPUTS (else only LEAN_SAMPLE_OUTPUTS).
+
+    Returns:
+        (metrics, margins, per_sample): MX column of METRIC_NAMES, MX column of CONSTRAINT_NAMES,
+        and the (rows x N) matrix of per-sample values.
+    """
+    sample_fn = sample_function(full)
+    names = SAMPLE_OUTPUTS if full else LEAN_SAMPLE_OUTPUTS
+    install = installation(x)
+    flexions = ca.DM(np.asarray(flexions, dtype=float)).T
+    samples = flexions.shape[1]
+    per_sample = sample_fn.map(samples)(flexions, x, install.vector(), params)
+    row = {name: per_sample[i, :] for i, name in enumerate(names)}
+
+    a1, a2 = _param(params, "a1"), _param(params, "a2")
+    reference = a1 * flexions + a2 * flexions**2
+    error = row["torque"] - reference
+    rmse = ca.sqrt(ca.sumsqr(error) / samples)
+    torque_term = rmse / ca.mmax(ca.fabs(reference))
+
+    i_mean = ca.sum2(row["equivalent_inertia"]) / samples
+    com = ca.vertcat(row["com_x"], row["com_y"])
+    installed_parts = components(pose(0, x, install), x, _param(params, "density"))
+    com0 = centre_of_mass(installed_parts)
+    squared_offsets = ca.sum1((com - ca.repmat(com0, 1, samples)) ** 2)
+    # if_else (not sqrt(fmax(., 0))): same values, but finite derivatives where the offset is zero
+    # (the sample at the installed pose), so IPOPT gets exact gradients and Hessians of J.
+    offsets = ca.if_else(squared_offsets > 0, ca.sqrt(squared_offsets), 0)
+    d_g = ca.sum2(offsets) / samples
+    inertia_term = i_mean / _param(params, "inertia_ref") + _param(params, "com_offset_weight") * d_g / _param(
+        params, "com_offset_ref"
+    )
+
+    p = unpack(x)
+    mass = total_mass(installed_parts)
+    mass_term = mass / _param(params, "mass_ref")
+    objective = weights[0] * torque_term + weights[1] * inertia_term + weights[2] * mass_term
+
+    rest = install.spring_length
+    sin2 = _param(params, "sin2_dead_point")
+    margins = ca.vertcat(
+        ca.fmax(ca.fmax(p.l1 - p.l2, p.l1 - p.l3), p.l1 - p.l4),
+        p.l1 + p.l4 - p.l2 - p.l3,
+        ca.fabs(rest - _param(params, "spring_length")) - _param(params, "spring_deviation"),
+        -install.discriminant,
+        install.crossing_margin,
+        ca.mmax(-row["discriminant"]),
+        ca.mmax(ca.fmax(row["crossing_eq"], row["crossing_op"])),
+        ca.mmax(sin2 - row["sin_input"] ** 2),
+        ca.mmax(sin2 - row["sin_coupler"] ** 2),
+        gear_hole_margin(x),
+    )
+    violation = ca.sum1(ca.fmax(margins, 0))
+    feasible = violation <= 0
+    penalized = objective + ca.if_else(
+        feasible, 0, _param(params, "penalty_offset") + _param(params, "penalty_scale") * violation
+    )
+    metrics = ca.vertcat(
+        objective, torque_term, inertia_term, mass_term, rmse, i_mean, mass, d_g, rest, violation, feasible, penalized
+    )
+    return metrics, margins, per_sample

@@ -1,0 +1,232 @@
+"""The design problem: target, workspace, material, weights, scales, constraint settings and bounds."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ConfigError
+from .design import DEFAULT_BOUNDS, Bounds
+from .geometry import DEAD_POINT_ANGLE
+from .mass_properties import Material
+from .target import PAPER_TARGET, PAPER_WORKSPACE, Target, Workspace
+
+__all__ = [
+    "Weights",
+    "Scales",
+    "Constraints",
+    "Penalty",
+    "Problem",
+    "PAPER_WEIGHTS",
+    "PROBLEM_PARAMETER_NAMES",
+]
+
+
+def _finite(key, value, *, positive=False, nonnegative=False):
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float, np.floating, np.integer))
+        or not math.isfinite(value)
+    ):
+        raise ConfigError(f"{key} must be a finite number, got {value!r}", key=key, value=value)
+    if positive and not value > 0:
+        raise ConfigError(f"{key} must be > 0, got {value!r}", key=key, value=value)
+    if nonnegative and value < 0:
+        raise ConfigError(f"{key} must be >= 0, got {value!r}", key=key, value=value)
+    return float(value)
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Objective weights (w_T, w_I, w_M): each >= 0, summing to 1 (to 1e-9)."""
+
+    torque: float = 0.9
+    inertia: float = 0.0
+    mass: float = 0.1
+
+    def __post_init__(self):
+        for key in ("torque", "inertia", "mass"):
+            object.__setattr__(self, key, _finite(f"weights.{key}", getattr(self, key), nonnegative=True))
+        total = self.torque + self.inertia + self.mass
+        if abs(total - 1.0) > 1e-9:
+            raise ConfigError(
+                f"weights must sum to 1: w_T + w_I + w_M = {self.torque:g} + {self.inertia:g} + {self.mass:g} "
+                f"= {total:.12g}",
+                key="weights",
+                value=(self.torque, self.inertia, self.mass),
+            )
+
+    @classmethod
+    def from_sequence(cls, values) -> Weights:
+        """Weights from (w_T, w_I, w_M)."""
+        values = tuple(values)
+        if len(values) != 3:
+            raise ConfigError(
+                f"weights takes three values w_T, w_I, w_M, got {len(values)}", key="weights", value=values
+            )
+        return cls(*values)
+
+    def as_tuple(self) -> tuple[float, float, float]:
+        """(w_T, w_I, w_M)."""
+        return (self.torque, self.inertia, self.mass)
+
+
+PAPER_WEIGHTS = Weights(0.9, 0.0, 0.1)
+
+
+@dataclass(frozen=True)
+class Scales:
+    """Normalisers of the objective terms (paper eqs. 21-23).
+
+    Attributes:
+        inertia: I_ref, g mm^2.
+        com_offset: d_G,ref, mm.
+        com_offset_weight: lambda_G.
+        mass: M_ref, g.
+    """
+
+    inertia: float = 90_000.0
+    com_offset: float = 45.0
+    com_offset_weight: float = 0.25
+    mass: float = 100.0
+
+    def __post_init__(self):
+        for key in ("inertia", "com_offset", "mass"):
+            object.__setattr__(self, key, _finite(f"scales.{key}", getattr(self, key), positive=True))
+        object.__setattr__(
+            self, "com_offset_weight", _finite("scales.com_offset_weight", self.com_offset_weight, nonnegative=True)
+        )
+
+
+@dataclass(frozen=True)
+class Constraints:
+    """Settings of the feasibility conditions (MODEL.md s. 8).
+
+    Attributes:
+        spring_length: Nominal installed spring length, mm.
+        spring_tolerance: Allowed relative deviation of l0 from the nominal (0.05 = 5 %).
+        dead_point_angle: Minimum transmission angle, rad (20 deg).
+    """
+
+    spring_length: float = 80.0
+    spring_tolerance: float = 0.05
+    dead_point_angle: float = DEAD_POINT_ANGLE
+
+    def __post_init__(self):
+        object.__setattr__(
+            self, "spring_length", _finite("constraints.spring_length", self.spring_length, positive=True)
+        )
+        object.__setattr__(
+            self, "spring_tolerance", _finite("constraints.spring_tolerance", self.spring_tolerance, nonnegative=True)
+        )
+        angle = _finite("constraints.dead_point_angle", self.dead_point_angle, nonnegative=True)
+        if angle >= math.pi / 2:
+            raise ConfigError(
+                f"constraints.dead_point_angle must be in [0, pi/2) rad, got {angle}",
+                key="constraints.dead_point_angle",
+                value=angle,
+            )
+        object.__setattr__(self, "dead_point_angle", angle)
+
+
+@dataclass(frozen=True)
+class Penalty:
+    """Penalty added to J for infeasible designs: offset + scale * total violation.
+
+    Attributes:
+        offset: Added to J of any infeasible design (dimensionless).
+        scale: Multiplies the total constraint violation.
+    """
+
+    offset: float = 10.0
+    scale: float = 100.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "offset", _finite("penalty.offset", self.offset, nonnegative=True))
+        object.__setattr__(self, "scale", _finite("penalty.scale", self.scale, nonnegative=True))
+
+
+#: Order of the numeric problem parameters passed to the compiled model (see :meth:`Problem.parameters`).
+#: The workspace samples are not among them: they are compiled into the model as constants.
+PROBLEM_PARAMETER_NAMES = (
+    "a1",
+    "a2",
+    "density",
+    "spring_length",
+    "spring_deviation",
+    "inertia_ref",
+    "com_offset_ref",
+    "com_offset_weight",
+    "mass_ref",
+    "sin2_dead_point",
+    "penalty_offset",
+    "penalty_scale",
+)
+
+
+@dataclass(frozen=True)
+class Problem:
+    """Everything that defines a design problem except the optimizer settings.
+
+    Attributes:
+        target: Target torque curve.
+        workspace: Flexion samples.
+        material: Link/gear material.
+        weights: Objective weights.
+        scales: Objective normalisers.
+        constraints: Feasibility settings.
+        penalty: Penalty for infeasible designs.
+        bounds: Box bounds of the design vector.
+    """
+
+    target: Target = PAPER_TARGET
+    workspace: Workspace = PAPER_WORKSPACE
+    material: Material = field(default_factory=Material)
+    weights: Weights = PAPER_WEIGHTS
+    scales: Scales = field(default_factory=Scales)
+    constraints: Constraints = field(default_factory=Constraints)
+    penalty: Penalty = field(default_factory=Penalty)
+    bounds: Bounds = DEFAULT_BOUNDS
+
+    def __post_init__(self):
+        self.target.check_nonzero(self.workspace)
+
+    def replace(self, **changes) -> Problem:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def parameters(self) -> np.ndarray:
+        """Numeric parameters of the model, in the order of :data:`PROBLEM_PARAMETER_NAMES`."""
+        c = self.constraints
+        return np.array(
+            [
+                self.target.a1,
+                self.target.a2,
+                self.material.density,
+                c.spring_length,
+                c.spring_tolerance * c.spring_length,
+                self.scales.inertia,
+                self.scales.com_offset,
+                self.scales.com_offset_weight,
+                self.scales.mass,
+                math.sin(c.dead_point_angle) ** 2,
+                self.penalty.offset,
+                self.penalty.scale,
+            ]
+        )
+
+    def to_dict(self) -> dict:
+        """A JSON-ready description of the problem."""
+        return {
+            "target": dataclasses.asdict(self.target),
+            "workspace": dataclasses.asdict(self.workspace),
+            "material": dataclasses.asdict(self.material),
+            "weights": dataclasses.asdict(self.weights),
+            "scales": dataclasses.asdict(self.scales),
+            "constraints": dataclasses.asdict(self.constraints),
+            "penalty": dataclasses.asdict(self.penalty),
+            "bounds": self.bounds.to_dict(),
+        }

@@ -1,0 +1,118 @@
+"""Spring, potential, branch torque and stiffness of one branch, by automatic differentiation (MODEL.md s. 4).
+
+The spring runs from A = E (ground) to B = P and is free at installation. The branch torque
+tau_B = dU/d(dtheta) is the torque that holds the unit at flexion dtheta; K_B = d tau_B / d(dtheta).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from .geometry import Installation, installation, pose, safe_norm, unpack
+
+__all__ = [
+    "SpringState",
+    "spring_state",
+    "installed_spring_length",
+    "branch_torque",
+    "branch_stiffness",
+    "torque_sensitivity",
+    "moment_arm_torque",
+]
+
+
+def installed_spring_length(x, install: Installation | None = None):
+    """l0 = |P0 - E|, mm."""
+    install = installation(x) if install is None else install
+    return install.spring_length
+
+
+@dataclass(frozen=True)
+class SpringState:
+    """Spring quantities at one flexion (CasADi expressions).
+
+    Attributes:
+        length: l_s = |P - E|, mm.
+        rest_length: l0, mm.
+        elongation: l_s - l0, mm.
+        force: F_s = k (l_s - l0), N (positive in tension).
+        potential: U = k (l_s - l0)^2 / 2, N mm.
+    """
+
+    length: object
+    rest_length: object
+    elongation: object
+    force: object
+    potential: object
+
+
+def spring_state(flexion, x, install: Installation | None = None) -> SpringState:
+    """Spring length, elongation, force and potential at flexion dtheta (rad)."""
+    p = unpack(x)
+    install = installation(x) if install is None else install
+    P = pose(flexion, x, install).P
+    length = safe_norm(P - ca.vertcat(p.l4, 0))
+    rest = installed_spring_length(x, install)
+    elongation = length - rest
+    return SpringState(
+        length=length,
+        rest_length=rest,
+        elongation=elongation,
+        force=p.k * elongation,
+        potential=0.5 * p.k * elongation**2,
+    )
+
+
+def _require_symbol(flexion):
+    if not (isinstance(flexion, (ca.SX, ca.MX)) and flexion.is_symbolic()):
+        raise TypeError("AD quantities need the flexion as a CasADi symbol (ca.SX.sym)")
+
+
+def branch_torque(flexion, x, install: Installation | None = None):
+    """tau_B = dU/d(dtheta), N mm, by AD; ``flexion`` must be a CasADi symbol."""
+    _require_symbol(flexion)
+    return ca.jacobian(spring_state(flexion, x, install).potential, flexion)
+
+
+def branch_stiffness(flexion, x, install: Installation | None = None):
+    """K_B = d tau_B / d(dtheta), N mm/rad, by AD; ``flexion`` must be a CasADi symbol."""
+    return ca.jacobian(branch_torque(flexion, x, install), flexion)
+
+
+def torque_sensitivity(flexion, x):
+    """d tau_B / dx (1 x 11), by AD; ``flexion`` and ``x`` must be CasADi symbols."""
+    _require_symbol(x)
+    return ca.jacobian(branch_torque(flexion, x), x)
+
+
+def moment_arm_torque(flexion, x, install: Installation | None = None):
+    """tau_B in the paper's moment-arm form F_s (dl_s/dtheta) (dtheta/d dtheta), N mm.
+
+    The input angle theta comes from the closed-form pose; dl_s/dtheta is the derivative of
+    l_s(theta) = |l2 u(theta) - E| and dtheta/d(dtheta) follows from implicit differentiation of the
+    closure f(theta, dtheta) = |l2 u(theta) + l1 u(phi0 + dtheta) - E|^2 - l3^2 = 0, not from the
+    circle intersection. Returns (torque, equivalent moment arm d_e = dl_s/d(dtheta) in mm, ratio).
+    """
+    p = unpack(x)
+    install = installation(x) if install is None else install
+    theta_value = pose(flexion, x, install).theta
+    theta = ca.SX.sym("theta")
+    dth = ca.SX.sym("dtheta")
+    q = unpack(ca.SX.sym("x", 11))
+    E = ca.vertcat(q.l4, 0)
+    P = q.l2 * ca.vertcat(ca.cos(theta), ca.sin(theta))
+    u0 = ca.SX.sym("u0", 2)
+    coupler = ca.vertcat(ca.cos(dth) * u0[0] - ca.sin(dth) * u0[1], ca.sin(dth) * u0[0] + ca.cos(dth) * u0[1])
+    closure = ca.sumsqr(P + q.l1 * coupler - E) - q.l3**2
+    spring = safe_norm(P - E)
+    ratio = -ca.jacobian(closure, dth) / ca.jacobian(closure, theta)
+    dls_dtheta = ca.jacobian(spring, theta)
+    xs = ca.vertcat(q.l1, q.l2, q.l3, q.l4, q.theta0, q.k, q.b, q.t, q.t_g, q.alpha_o, q.rho_h)
+    helper = ca.Function("moment_arm", [theta, dth, xs, u0], [dls_dtheta, ratio])
+    xv = ca.vertcat(p.l1, p.l2, p.l3, p.l4, p.theta0, p.k, p.b, p.t, p.t_g, p.alpha_o, p.rho_h)
+    dls, ratio_value = helper(theta_value, flexion, xv, install.coupler_direction)
+    state = spring_state(flexion, x, install)
+    arm = dls * ratio_value
+    return state.force * arm, arm, ratio_value

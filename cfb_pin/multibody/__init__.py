@@ -1,0 +1,1 @@
+"""Multibody engines in SI units: the Pinocchio loop-closure model, constrained statics and dynamics, MuJoCo."""

@@ -1,0 +1,584 @@
+"""Genetic search over the design box: a pymoo problem, a lean array GA and a stall termination (MODEL.md s. 9).
+
+The three pieces follow pymoo's separation and are joined by one :func:`pymoo.optimize.minimize` call:
+
+- :class:`DesignProblem` (a pymoo ``Problem``) evaluates whole populations with the compiled
+  :class:`~cfb_pin.model.evaluator.BatchEvaluator`: ``F`` is the objective J, ``G`` the ten feasibility margins.
+- :class:`ArrayGA` (a pymoo ``Algorithm``) is a generational (mu + lambda) GA with pymoo's own SBX
+  crossover and polynomial mutation functions, binary tournaments and fitness survival. It keeps the
+  population as numpy arrays instead of pymoo ``Individual`` objects: pymoo's stock ``GA`` spends
+  10-14 ms per generation of 260 on that bookkeeping against ~1.4 ms here, while the compiled
+  evaluation takes ~3.8 ms (``benchmarks/bench_optimize.py``); with pymoo's loop the paper's 3500
+  generations would take about a minute instead of 15 s.
+- :class:`StallTermination` (a pymoo ``Termination``) stops when the best feasible J changed by less
+  than ``ftol`` over the last ``period`` generations; :func:`make_termination` adds the generation cap.
+
+Constraints are handled by feasibility first (Deb's rule, pymoo's default for single-objective GAs):
+a feasible design beats an infeasible one, two feasible designs compare by J and two infeasible ones
+by their total violation CV (the sum of the positive margins, the evaluator's ``violation``). The
+penalized J is not used for selection because its fixed offset does not dominate J everywhere (with
+w_I = 0.5, J of a feasible heavy design exceeds the default offset of 10), whereas feasibility first
+does not depend on any penalty scale.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import pickle
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pymoo.core.algorithm import Algorithm
+from pymoo.core.callback import Callback
+from pymoo.core.population import Population
+from pymoo.core.problem import Problem as PymooProblem
+from pymoo.core.termination import TerminateIfAny, Termination
+from pymoo.operators.crossover.sbx import cross_sbx
+from pymoo.operators.mutation.pm import mut_pm
+from pymoo.optimize import minimize
+from pymoo.termination.max_gen import MaximumGenerationTermination
+
+from ..errors import ConfigError
+from ..io.atomic import json_ready, write_bytes_atomic
+from ..model.design import PARAMETER_NAMES, Design
+from ..model.evaluator import BatchEvaluator
+from ..model.objective import CONSTRAINT_NAMES
+from ..model.problem import Problem, Weights
+
+__all__ = [
+    "GASettings",
+    "GAResult",
+    "DesignProblem",
+    "ArrayGA",
+    "StallTermination",
+    "make_termination",
+    "checkpoint_fingerprint",
+    "run_ga",
+]
+
+
+def _check_int(key, value, low, high=None):
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, np.integer))
+        or value < low
+        or (high is not None and value > high)
+    ):
+        allowed = f">= {low}" if high is None else f"in [{low}, {high}]"
+        raise ConfigError(f"ga.{key} must be an integer {allowed}, got {value!r}", key=f"ga.{key}", value=value)
+    return int(value)
+
+
+def _check_float(key, value, low, high, *, low_open=False):
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float, np.floating, np.integer))
+        or not math.isfinite(value)
+        or value < low
+        or value > high
+        or (low_open and value == low)
+    ):
+        bracket = "(" if low_open else "["
+        raise ConfigError(
+            f"ga.{key} must be a number in {bracket}{low:g}, {high:g}], got {value!r}", key=f"ga.{key}", value=value
+        )
+    return float(value)
+
+
+@dataclass(frozen=True)
+class GASettings:
+    """Settings of the genetic search (defaults: the paper's, MODEL.md s. 9).
+
+    Attributes:
+        population: Designs per generation (paper: 260).
+        generations: Maximum number of generations, the initial population counting as the first
+            (paper: 3500), so at most ``population * generations`` evaluations.
+        stall_generations: Stop when the best feasible J changed by less than ``ftol`` over this many
+            generations (paper: 600).
+        ftol: Absolute stall tolerance on J (paper: 1e-8).
+        crossover_probability: Probability that a mating pair is recombined by SBX (else copied).
+        crossover_eta: SBX distribution index (larger: children closer to the parents).
+        mutation_eta: Polynomial mutation distribution index.
+        mutation_probability: Probability of mutating each free variable; None: 1 / (free variables).
+    """
+
+    population: int = 260
+    generations: int = 3500
+    stall_generations: int = 600
+    ftol: float = 1e-8
+    crossover_probability: float = 0.9
+    crossover_eta: float = 15.0
+    mutation_eta: float = 20.0
+    mutation_probability: float | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "population", _check_int("population", self.population, 4, 1_000_000))
+        object.__setattr__(self, "generations", _check_int("generations", self.generations, 1))
+        object.__setattr__(self, "stall_generations", _check_int("stall_generations", self.stall_generations, 1))
+        object.__setattr__(self, "ftol", _check_float("ftol", self.ftol, 0.0, 1.0))
+        object.__setattr__(
+            self, "crossover_probability", _check_float("crossover_probability", self.crossover_probability, 0.0, 1.0)
+        )
+        object.__setattr__(
+            self, "crossover_eta", _check_float("crossover_eta", self.crossover_eta, 0.0, 1000.0, low_open=True)
+        )
+        object.__setattr__(
+            self, "mutation_eta", _check_float("mutation_eta", self.mutation_eta, 0.0, 1000.0, low_open=True)
+        )
+        if self.mutation_probability is not None:
+            object.__setattr__(
+                self, "mutation_probability", _check_float("mutation_probability", self.mutation_probability, 0.0, 1.0)
+            )
+
+    @classmethod
+    def quick(cls) -> GASettings:
+        """A small GA for a first look (60 designs, at most 300 generations, stall 100)."""
+        return cls(population=60, generations=300, stall_generations=100)
+
+    def replace(self, **changes) -> GASettings:
+        """A copy with some settings changed (validated again)."""
+        return GASettings(**{**asdict(self), **changes})
+
+    def to_dict(self) -> dict:
+        """JSON-ready settings."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class GAResult:
+    """Outcome of one genetic search.
+
+    Attributes:
+        design: Best design (the feasible one with the lowest J, else the least infeasible).
+        x: The same as an array (11,), design units.
+        J: Its objective (dimensionless).
+        violation: Its total constraint violation (0 when feasible).
+        feasible: Whether any feasible design was found (then ``design`` is feasible).
+        generations: Generations run, the initial population included.
+        evaluations: Designs evaluated.
+        stopped_by: ``"stall"`` or ``"max_generations"``.
+        best_history: Best feasible J after each generation (inf before the first feasible design).
+        violation_history: Smallest total violation in the population after each generation.
+        population: Final population (population, 11), sorted best first.
+        population_J: J of the final population.
+        population_violation: Total violation of the final population.
+        seed: Seed of the random generator.
+        settings: The GA settings.
+        weights: (w_T, w_I, w_M) optimized.
+        seconds: Wall time, s.
+    """
+
+    design: Design
+    x: np.ndarray
+    J: float
+    violation: float
+    feasible: bool
+    generations: int
+    evaluations: int
+    stopped_by: str
+    best_history: np.ndarray
+    violation_history: np.ndarray
+    population: np.ndarray
+    population_J: np.ndarray
+    population_violation: np.ndarray
+    seed: int
+    settings: GASettings
+    weights: tuple
+    seconds: float = field(compare=False)
+
+    def distinct_best(self, count: int, min_distance: float = 1e-3) -> np.ndarray:
+        """Up to ``count`` of the best final designs, each at least ``min_distance`` apart.
+
+        Distances are measured in the unit box of the problem bounds (fixed parameters ignored).
+        Feasible designs come first, in order of J. Returns an array (k, 11), k <= count.
+        """
+        order = np.argsort(self.population_J + np.where(self.population_violation > 0, np.inf, 0.0), kind="stable")
+        span = np.ptp(self.population, axis=0)
+        span[span == 0] = 1.0
+        chosen: list[int] = []
+        for i in order:
+            if len(chosen) == count:
+                break
+            if self.population_violation[i] > 0 and chosen:
+                break
+            if all(np.linalg.norm((self.population[i] - self.population[j]) / span) >= min_distance for j in chosen):
+                chosen.append(int(i))
+        return self.population[chosen]
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary (history as lists; the final population is left out)."""
+        return {
+            "design": self.design.to_dict(),
+            "J": self.J,
+            "violation": self.violation,
+            "feasible": self.feasible,
+            "generations": self.generations,
+            "evaluations": self.evaluations,
+            "stopped_by": self.stopped_by,
+            "seed": self.seed,
+            "weights": list(self.weights),
+            "settings": self.settings.to_dict(),
+            "seconds": self.seconds,
+            "best_history": [None if not math.isfinite(v) else float(v) for v in self.best_history],
+            "violation_history": [float(v) for v in self.violation_history],
+        }
+
+
+class DesignProblem(PymooProblem):
+    """The design problem as a vectorised pymoo problem: F = J, G = the ten margins (<= 0 feasible).
+
+    Args:
+        problem: The cfb_pin design problem (bounds, target, workspace, ...).
+        evaluator: Batch evaluator of ``problem`` (built with one thread if not given).
+        weights: (w_T, w_I, w_M) to optimize (default: the problem's weights).
+    """
+
+    def __init__(self, problem: Problem, evaluator: BatchEvaluator | None = None, weights=None):
+        lower, upper = problem.bounds.as_arrays()
+        super().__init__(
+            n_var=len(PARAMETER_NAMES), n_obj=1, n_ieq_constr=len(CONSTRAINT_NAMES), xl=lower, xu=upper, vtype=float
+        )
+        self.design_problem = problem
+        self.evaluator = evaluator if evaluator is not None else BatchEvaluator(problem, threads=1)
+        weights = problem.weights if weights is None else weights
+        if not isinstance(weights, Weights):
+            weights = Weights.from_sequence(weights)
+        self.weights = weights.as_tuple()
+        self._weights = np.array(self.weights)
+
+    def _evaluate(self, X, out, *args, **kwargs):
+        result = self.evaluator.evaluate(X, self._weights)
+        out["F"] = result["J"][:, None]
+        out["G"] = result.margins
+
+
+def _violation(G: np.ndarray) -> np.ndarray:
+    return np.maximum(G, 0.0).sum(axis=1)
+
+
+class ArrayGA(Algorithm):
+    """Generational (mu + lambda) GA on numpy arrays with pymoo's SBX and polynomial mutation.
+
+    Each generation: binary tournaments on the ranked population (feasibility first), SBX on pairs
+    of parents, polynomial mutation, evaluation of the children as one batch, and survival of the best
+    ``population`` of parents + children with exact duplicates removed. Reproducible for a given seed.
+
+    Args:
+        settings: GA settings (population, operators; the termination is a separate object).
+        **kwargs: Passed to pymoo's ``Algorithm`` (``callback``, ...).
+    """
+
+    def __init__(
+        self,
+        settings: GASettings | None = None,
+        *,
+        checkpoint=None,
+        checkpoint_every: int = 100,
+        fingerprint: str = "",
+        **kwargs,
+    ):
+        super().__init__(**kwargs)
+        self.settings = GASettings() if settings is None else settings
+        self.checkpoint = None if checkpoint is None else Path(checkpoint)
+        self.checkpoint_every = _check_int("checkpoint_every", checkpoint_every, 1)
+        self.fingerprint = fingerprint
+        self.resumed_generations = 0
+        self.X = self.F = self.G = self.CV = None
+        self.n_evaluations = 0
+        self.best_history: list[float] = []
+        self.violation_history: list[float] = []
+
+    # -- checkpoints -----------------------------------------------------------------------------------
+
+    def _setup(self, problem, **kwargs) -> None:
+        if self.checkpoint is not None and self.checkpoint.exists():
+            try:
+                state = pickle.loads(self.checkpoint.read_bytes())
+            except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ValueError):
+                state = None
+            if isinstance(state, dict) and state.get("fingerprint") == self.fingerprint:
+                self._restore(state)
+
+    def _state(self) -> dict:
+        return {
+            "fingerprint": self.fingerprint,
+            "X": self.X,
+            "F": self.F,
+            "G": self.G,
+            "CV": self.CV,
+            "n_iter": self.n_iter,
+            "n_evaluations": self.n_evaluations,
+            "best_history": self.best_history,
+            "violation_history": self.violation_history,
+            "rng": self.random_state.bit_generator.state,
+            "termination": self.termination,
+        }
+
+    def _restore(self, state: dict) -> None:
+        self.X, self.F, self.G, self.CV = state["X"], state["F"], state["G"], state["CV"]
+        self.n_iter, self.n_evaluations = state["n_iter"], state["n_evaluations"]
+        self.best_history, self.violation_history = list(state["best_history"]), list(state["violation_history"])
+        self.random_state.bit_generator.state = state["rng"]
+        self.termination = state["termination"]
+        self.start_time = time.time()
+        self.is_initialized = True
+        self.resumed_generations = self.n_iter - 1
+        self._set_optimum()
+
+    def _save_checkpoint(self) -> None:
+        write_bytes_atomic(self.checkpoint, pickle.dumps(self._state(), protocol=pickle.HIGHEST_PROTOCOL))
+
+    # -- pymoo interface -------------------------------------------------------------------------------
+
+    def next(self) -> None:
+        """One generation (the first call samples and evaluates the initial population)."""
+        if not self.is_initialized:
+            self._initialize()
+            X = self._sample()
+        else:
+            X = self._offspring()
+        F, G = self._evaluate(X)
+        if self.is_initialized:
+            X, F, G = (np.concatenate(pair) for pair in ((self.X, X), (self.F, F), (self.G, G)))
+        self._survive(X, F, G)
+        self.is_initialized = True
+        self._post_advance()
+
+    def _set_optimum(self) -> None:
+        self.opt = Population.new(X=self.X[:1], F=self.F[:1, None], G=self.G[:1])
+
+    def _post_advance(self) -> None:
+        self._set_optimum()
+        best = float(self.F[0]) if self.CV[0] <= 0 else math.inf
+        self.best_history.append(best)
+        self.violation_history.append(float(self.CV[0]))
+        self.termination.update(self)
+        self.callback(self)
+        self.n_iter += 1
+        if (
+            self.checkpoint is not None
+            and (self.n_iter - 1) % self.checkpoint_every == 0
+            and not self.termination.has_terminated()
+        ):
+            self._save_checkpoint()
+
+    def result(self):
+        """pymoo's Result, with the final population as a pymoo Population."""
+        self.pop = Population.new(X=self.X, F=self.F[:, None], G=self.G)
+        return super().result()
+
+    # -- the generation --------------------------------------------------------------------------------
+
+    def _evaluate(self, X):
+        out = self.problem.evaluate(X, return_values_of=["F", "G"], return_as_dictionary=True)
+        self.n_evaluations += X.shape[0]
+        self.evaluator.n_eval = self.n_evaluations
+        return out["F"][:, 0], out["G"]
+
+    def _sample(self) -> np.ndarray:
+        lower, upper = self.problem.xl, self.problem.xu
+        return lower + (upper - lower) * self.random_state.random((self.settings.population, self.problem.n_var))
+
+    def _offspring(self) -> np.ndarray:
+        s, rng = self.settings, self.random_state
+        n, n_var = self.X.shape
+        lower, upper = self.problem.xl, self.problem.xu
+        matings = (s.population + 1) // 2
+        # The population is sorted best first (feasibility first, then J), so a binary tournament
+        # is the smaller of two random ranks.
+        parents = np.minimum(rng.integers(0, n, (2, matings)), rng.integers(0, n, (2, matings)))
+        pairs = self.X[parents]  # (2, matings, n_var)
+        ones = np.ones((matings, 1))
+        children = cross_sbx(pairs, lower, upper, s.crossover_eta * ones, 0.5 * ones, 0.5 * ones, random_state=rng)
+        copied = rng.random(matings) >= s.crossover_probability
+        children[:, copied] = pairs[:, copied]
+        children = children.reshape(-1, n_var)[: s.population]
+        free = int(np.count_nonzero(upper > lower))
+        prob = s.mutation_probability if s.mutation_probability is not None else min(0.5, 1.0 / max(free, 1))
+        return mut_pm(
+            children,
+            lower,
+            upper,
+            np.full(len(children), s.mutation_eta),
+            np.full(len(children), prob),
+            False,
+            random_state=rng,
+        )
+
+    def _survive(self, X, F, G) -> None:
+        _, first = np.unique(X, axis=0, return_index=True)
+        unique = np.zeros(len(X), dtype=bool)
+        unique[first] = True
+        CV = _violation(G)
+        # Rank: unique designs first, then feasibility first (CV), then J; stable for reproducibility.
+        order = np.lexsort((F, CV, ~unique))[: self.settings.population]
+        self.X, self.F, self.G, self.CV = X[order], F[order], G[order], CV[order]
+
+
+class StallTermination(Termination):
+    """Stop when the best feasible J changed by less than ``ftol`` over the last ``period`` generations.
+
+    At generation g (counting the initial population as 1) the search stops when g > period and
+    best(g - period) - best(g) < ftol, best(g) being the lowest feasible J of ``algorithm.opt``. It does
+    not stop before a feasible design exists. Works with any pymoo algorithm that sets ``opt``.
+
+    Args:
+        ftol: Absolute tolerance on J.
+        period: Stall window, generations.
+    """
+
+    def __init__(self, ftol: float = 1e-8, period: int = 600):
+        super().__init__()
+        self.ftol = float(ftol)
+        self.period = int(period)
+        self.history: list[float] = []
+        self.stalled_for = 0
+        self._anchor = (0, math.inf)
+
+    def _update(self, algorithm) -> float:
+        opt = algorithm.opt
+        feasible = np.asarray(opt.get("feas"), dtype=bool).ravel()
+        values = np.asarray(opt.get("F"), dtype=float)[:, 0][feasible]
+        best = float(values.min()) if values.size else math.inf
+        self.history.append(best)
+        index = len(self.history) - 1
+        if not math.isfinite(best):
+            self.stalled_for = 0
+            return 0.0
+        # For display: generations since the best last improved by at least ftol.
+        if not self._anchor[1] - best < self.ftol:
+            self._anchor = (index, best)
+        self.stalled_for = index - self._anchor[0]
+        if index >= self.period and self.history[index - self.period] - best < self.ftol:
+            return 1.0
+        return min(self.stalled_for / self.period, 0.999)
+
+
+def make_termination(settings: GASettings) -> Termination:
+    """Stop at ``settings.generations`` or after ``settings.stall_generations`` stalled generations."""
+    return TerminateIfAny(
+        MaximumGenerationTermination(settings.generations), StallTermination(settings.ftol, settings.stall_generations)
+    )
+
+
+class _Progress(Callback):
+    """Feeds a tqdm bar after each generation."""
+
+    def __init__(self, bar):
+        super().__init__()
+        self.bar = bar
+
+    def notify(self, algorithm):
+        best = algorithm.best_history[-1]
+        stall = algorithm.termination.criteria[1]
+        self.bar.update(algorithm.n_gen - self.bar.n)
+        self.bar.set_postfix_str(
+            f"J={best:.6g} stall={stall.stalled_for}"
+            if math.isfinite(best)
+            else f"CV={algorithm.violation_history[-1]:.3g}",
+            refresh=False,
+        )
+
+
+def checkpoint_fingerprint(problem: Problem, weights, settings: GASettings, seed: int) -> str:
+    """Identifies a GA run; a checkpoint is resumed only into a run with the same fingerprint."""
+    weights = weights if isinstance(weights, Weights) or weights is None else Weights.from_sequence(weights)
+    weights = problem.weights if weights is None else weights
+    text = json.dumps(
+        json_ready(
+            {
+                "problem": problem.to_dict(),
+                "weights": weights.as_tuple(),
+                "settings": settings.to_dict(),
+                "seed": int(seed),
+            }
+        ),
+        sort_keys=True,
+    )
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def run_ga(
+    problem: Problem,
+    *,
+    weights=None,
+    settings: GASettings | None = None,
+    seed: int = 0,
+    evaluator: BatchEvaluator | None = None,
+    progress: bool = False,
+    description: str = "GA",
+    checkpoint=None,
+    checkpoint_every: int = 100,
+) -> GAResult:
+    """Run the genetic search on ``problem``.
+
+    Args:
+        problem: The design problem (bounds: the search box; fixed parameters have lower == upper).
+        weights: (w_T, w_I, w_M) or :class:`Weights` (default: the problem's).
+        settings: GA settings (default: the paper's).
+        seed: Seed of the random generator; the same seed gives the same result.
+        evaluator: A batch evaluator of ``problem`` to reuse (default: a new one with one thread).
+        progress: Show a tqdm progress bar over generations.
+        description: Label of the progress bar.
+        checkpoint: Optional file: the GA state is saved there every ``checkpoint_every`` generations,
+            a matching checkpoint found there is resumed (same result as an uninterrupted run), and the
+            file is removed when the search ends.
+        checkpoint_every: Generations between checkpoints.
+    """
+    settings = GASettings() if settings is None else settings
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ConfigError(f"seed must be a non-negative integer, got {seed!r}", key="seed", value=seed)
+    pymoo_problem = DesignProblem(problem, evaluator, weights)
+    fingerprint = checkpoint_fingerprint(problem, pymoo_problem.weights, settings, seed) if checkpoint else ""
+    bar = None
+    callback = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=settings.generations, desc=description, unit="gen", leave=False, mininterval=0.5)
+        callback = _Progress(bar)
+    algorithm = ArrayGA(
+        settings, callback=callback, checkpoint=checkpoint, checkpoint_every=checkpoint_every, fingerprint=fingerprint
+    )
+    start = time.perf_counter()
+    try:
+        minimize(
+            pymoo_problem,
+            algorithm,
+            make_termination(settings),
+            seed=int(seed),
+            copy_algorithm=False,
+            copy_termination=False,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+    seconds = time.perf_counter() - start
+    if checkpoint is not None:
+        Path(checkpoint).unlink(missing_ok=True)
+    x = np.clip(algorithm.X[0].copy(), *problem.bounds.as_arrays())
+    stall = algorithm.termination.criteria[1]
+    stopped_by = "stall" if stall.has_terminated() else "max_generations"
+    return GAResult(
+        design=Design.from_array(x),
+        x=x,
+        J=float(algorithm.F[0]),
+        violation=float(algorithm.CV[0]),
+        feasible=bool(algorithm.CV[0] <= 0),
+        generations=int(algorithm.n_gen - 1),
+        evaluations=int(algorithm.n_evaluations),
+        stopped_by=stopped_by,
+        best_history=np.array(algorithm.best_history),
+        violation_history=np.array(algorithm.violation_history),
+        population=algorithm.X.copy(),
+        population_J=algorithm.F.copy(),
+        population_violation=algorithm.CV.copy(),
+        seed=int(seed),
+        settings=settings,
+        weights=pymoo_problem.weights,
+        seconds=seconds,
+    )

@@ -1,0 +1,415 @@
+"""Local polishing of GA designs with IPOPT through CasADi: exact derivatives, every condition smooth.
+
+The NLP is the same J as the GA (:func:`cfb_pin.model.objective.design_metrics`) in variables scaled to the
+unit box, z = (x - lower) / (upper - lower), with exact gradients and Hessians from the symbolic
+model. Every feasibility condition of MODEL.md s. 8 is a smooth inequality ``g <= 0``; a condition that
+holds at every sample is one row per sample instead of the evaluator's max over samples (see
+:data:`SMOOTH_CONSTRAINT_GROUPS`). A polished design is kept only if it is feasible (largest row
+<= ``feasibility_tolerance`` and the evaluator's margins all <= 0) and its J is no worse than the GA's.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+from dataclasses import asdict, dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..errors import ConfigError
+from ..model.design import N_PARAMETERS, Design
+from ..model.evaluator import BatchEvaluator
+from ..model.geometry import installation, pose, unpack
+from ..model.mass_properties import gear_hole_margin
+from ..model.objective import CONSTRAINT_NAMES, LEAN_SAMPLE_OUTPUTS, METRIC_NAMES, design_metrics
+from ..model.problem import PROBLEM_PARAMETER_NAMES, Problem, Weights
+from ..model.target import Workspace
+
+__all__ = [
+    "SMOOTH_CONSTRAINT_GROUPS",
+    "PolishSettings",
+    "PolishAttempt",
+    "PolishResult",
+    "smooth_constraints",
+    "polish",
+]
+
+#: Which evaluator margin (CONSTRAINT_NAMES) each group of smooth rows refines, in row order.
+#: Per-sample groups have one row per workspace sample.
+SMOOTH_CONSTRAINT_GROUPS = (
+    ("shortest_link", "l1 - l2, l1 - l3, l1 - l4 (mm)", 3),
+    ("grashof", "l1 + l4 - l2 - l3 (mm)", 1),
+    ("spring_length", "(l0 - nominal) - deviation and (nominal - l0) - deviation (mm)", 2),
+    ("installation_closure", "-discriminant of Q0", 1),
+    ("installation_crossed", "the two segment-crossing tests at dtheta = 0", 2),
+    ("closure", "-discriminant_j, per sample", "N"),
+    ("crossed", "crossing_eq_j and crossing_op_j, per sample", "2N"),
+    ("dead_point_input", "sin^2(20 deg) - sin_input_j^2, per sample", "N"),
+    ("dead_point_coupler", "sin^2(20 deg) - sin_coupler_j^2, per sample", "N"),
+    ("gear_hole", "r_h / r_p - 0.8", 1),
+)
+
+
+def _param(params, name):
+    return params[PROBLEM_PARAMETER_NAMES.index(name)]
+
+
+def smooth_constraints(x, params, per_sample):
+    """Every feasibility condition as smooth rows ``g <= 0`` (CasADi), grouped as SMOOTH_CONSTRAINT_GROUPS.
+
+    Args:
+        x: Design vector (SX 11x1).
+        params: Problem parameters (order of PROBLEM_PARAMETER_NAMES).
+        per_sample: The (LEAN_SAMPLE_OUTPUTS x N) matrix returned by ``design_metrics(..., full=False)``.
+
+    Returns:
+        (g, groups): the column of rows, and for each row the index of the evaluator margin it refines
+        (the evaluator's margin is the max of its rows, or of their pair for ``crossed``).
+    """
+    p = unpack(x)
+    install = installation(x)
+    installed = pose(0, x, install)
+    row = {name: per_sample[i, :].T for i, name in enumerate(LEAN_SAMPLE_OUTPUTS)}
+    samples = per_sample.shape[1]
+    nominal, deviation = _param(params, "spring_length"), _param(params, "spring_deviation")
+    sin2 = _param(params, "sin2_dead_point")
+    blocks = {
+        "shortest_link": ca.vertcat(p.l1 - p.l2, p.l1 - p.l3, p.l1 - p.l4),
+        "grashof": p.l1 + p.l4 - p.l2 - p.l3,
+        "spring_length": ca.vertcat(
+            install.spring_length - nominal - deviation, nominal - install.spring_length - deviation
+        ),
+        "installation_closure": -install.discriminant,
+        "installation_crossed": ca.vertcat(*installed.crossing_margins),
+        "closure": -row["discriminant"],
+        "crossed": ca.vertcat(row["crossing_eq"], row["crossing_op"]),
+        "dead_point_input": sin2 - row["sin_input"] ** 2,
+        "dead_point_coupler": sin2 - row["sin_coupler"] ** 2,
+        "gear_hole": gear_hole_margin(x),
+    }
+    sizes = {"closure": samples, "crossed": 2 * samples, "dead_point_input": samples, "dead_point_coupler": samples}
+    groups = []
+    for name, _, count in SMOOTH_CONSTRAINT_GROUPS:
+        groups += [CONSTRAINT_NAMES.index(name)] * sizes.get(name, count)
+    return ca.vertcat(*[blocks[name] for name, _, _ in SMOOTH_CONSTRAINT_GROUPS]), np.array(groups)
+
+
+@dataclass(frozen=True)
+class PolishSettings:
+    """IPOPT settings of the polishing step.
+
+    Attributes:
+        enabled: Polish at all (False: the GA's best is the result).
+        starts: Number of starts: the GA's best and up to ``starts - 1`` of its best distinct designs.
+        max_iterations: IPOPT ``max_iter``.
+        tolerance: IPOPT ``tol`` (and ``acceptable_tol`` x 100).
+        constraint_tolerance: IPOPT ``constr_viol_tol``.
+        feasibility_tolerance: A polished design is feasible if every smooth row is <= this.
+        constraint_margin: The NLP asks for g <= -margin, so that a converged design is strictly
+            feasible for the evaluator too.
+        bound_snap: Variables within this fraction of their range from a bound are put on the bound
+            when that keeps the design feasible and J no larger (0: never).
+    """
+
+    enabled: bool = True
+    starts: int = 3
+    max_iterations: int = 500
+    tolerance: float = 1e-10
+    constraint_tolerance: float = 1e-10
+    feasibility_tolerance: float = 1e-8
+    constraint_margin: float = 1e-9
+    bound_snap: float = 1e-7
+
+    def __post_init__(self):
+        if not isinstance(self.enabled, bool):
+            raise ConfigError(
+                f"polish.enabled must be true or false, got {self.enabled!r}", key="polish.enabled", value=self.enabled
+            )
+        for key, low in (("starts", 1), ("max_iterations", 1)):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+                raise ConfigError(
+                    f"polish.{key} must be an integer >= {low}, got {value!r}", key=f"polish.{key}", value=value
+                )
+            object.__setattr__(self, key, int(value))
+        for key in ("tolerance", "constraint_tolerance", "feasibility_tolerance", "constraint_margin", "bound_snap"):
+            value = getattr(self, key)
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not math.isfinite(value)
+                or not 0 <= value <= 1
+            ):
+                raise ConfigError(
+                    f"polish.{key} must be a number in [0, 1], got {value!r}", key=f"polish.{key}", value=value
+                )
+            object.__setattr__(self, key, float(value))
+
+    def to_dict(self) -> dict:
+        """JSON-ready settings."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class PolishAttempt:
+    """One IPOPT run from one start.
+
+    Attributes:
+        start: Start design (11,).
+        start_J: J of the start.
+        start_violation: Evaluator violation of the start.
+        x: IPOPT's final design (11,), clipped to the bounds.
+        J: Its J (evaluator).
+        status: IPOPT's return status (e.g. ``Solve_Succeeded``).
+        success: IPOPT reported success.
+        iterations: IPOPT iterations.
+        max_constraint: Largest smooth row g at the end (<= 0 feasible).
+        violation: Evaluator's total violation at the end.
+        feasible: max_constraint <= feasibility_tolerance and the evaluator says feasible.
+        seconds: Wall time of the solve, s.
+        evaluations: IPOPT's calls of the NLP functions ({"f", "g", "grad_f", "jac_g", "hess_l"}).
+    """
+
+    start: np.ndarray
+    start_J: float
+    start_violation: float
+    x: np.ndarray
+    J: float
+    status: str
+    success: bool
+    iterations: int
+    max_constraint: float
+    violation: float
+    feasible: bool
+    seconds: float
+    evaluations: dict
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary."""
+        return {
+            "start_J": self.start_J,
+            "start_violation": self.start_violation,
+            "J": self.J,
+            "status": self.status,
+            "success": self.success,
+            "iterations": self.iterations,
+            "max_constraint": self.max_constraint,
+            "violation": self.violation,
+            "feasible": self.feasible,
+            "evaluations": dict(self.evaluations),
+            "seconds": self.seconds,
+        }
+
+
+@dataclass(frozen=True)
+class PolishResult:
+    """Outcome of polishing: the kept design and every attempt.
+
+    Attributes:
+        design: The kept design: the best feasible polished design if it is no worse than the
+            reference (the first start, the GA's best), else the reference itself.
+        J: Its objective.
+        violation: Its evaluator violation.
+        accepted: True if a polished design was kept.
+        reference_J: J of the reference (GA best).
+        reference_violation: Violation of the reference.
+        attempts: One :class:`PolishAttempt` per start.
+        chosen: Index of the attempt kept (None when the reference was kept).
+    """
+
+    design: Design
+    J: float
+    violation: float
+    accepted: bool
+    reference_J: float
+    reference_violation: float
+    attempts: tuple
+    chosen: int | None
+
+    @property
+    def status(self) -> str:
+        """IPOPT's status of the kept attempt (or of the first attempt when none was kept)."""
+        if not self.attempts:
+            return "not_run"
+        return self.attempts[self.chosen if self.chosen is not None else 0].status
+
+    @property
+    def max_constraint(self) -> float:
+        """Largest smooth constraint row of the kept attempt (or the first attempt)."""
+        if not self.attempts:
+            return math.nan
+        return self.attempts[self.chosen if self.chosen is not None else 0].max_constraint
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary."""
+        return {
+            "accepted": self.accepted,
+            "J": self.J,
+            "violation": self.violation,
+            "status": self.status,
+            "max_constraint": self.max_constraint,
+            "reference_J": self.reference_J,
+            "reference_violation": self.reference_violation,
+            "chosen": self.chosen,
+            "attempts": [a.to_dict() for a in self.attempts],
+        }
+
+
+@functools.lru_cache(maxsize=8)
+def _nlp(workspace: Workspace, settings: PolishSettings):
+    """IPOPT solver of one workspace; (weights, params, lower bounds, box spans) are NLP parameters."""
+    z = ca.SX.sym("z", N_PARAMETERS)
+    weights = ca.SX.sym("weights", 3)
+    params = ca.SX.sym("params", len(PROBLEM_PARAMETER_NAMES))
+    lower = ca.SX.sym("lower", N_PARAMETERS)
+    span = ca.SX.sym("span", N_PARAMETERS)
+    x = lower + span * z
+    metrics, _, per_sample = design_metrics(x, weights, params, workspace.flexions(), full=False)
+    g, groups = smooth_constraints(x, params, per_sample)
+    nlp = {"x": z, "p": ca.vertcat(weights, params, lower, span), "f": metrics[METRIC_NAMES.index("J")], "g": g}
+    options = {
+        "print_time": False,
+        "ipopt.print_level": 0,
+        "ipopt.sb": "yes",
+        "ipopt.max_iter": settings.max_iterations,
+        "ipopt.tol": settings.tolerance,
+        "ipopt.acceptable_tol": 100 * settings.tolerance,
+        "ipopt.constr_viol_tol": settings.constraint_tolerance,
+        "ipopt.bound_relax_factor": 0.0,
+        "ipopt.mu_strategy": "adaptive",
+    }
+    solver = ca.nlpsol("cfb_polish", "ipopt", nlp, options)
+    constraints = ca.Function("cfb_polish_g", [z, params, lower, span], [g])
+    return solver, constraints, groups
+
+
+def _snap_to_bounds(z, settings, constraint_rows, evaluate_rows):
+    """Put variables within ``bound_snap`` of a bound exactly on it, if that keeps feasibility and J.
+
+    An interior-point method stops a little inside active bounds (here ~1e-9 of the range); snapping
+    gives the exact bound values a reader expects (b = 10, theta0 = 1.2) at no cost in J.
+    """
+    g, result = constraint_rows(z), evaluate_rows(z)
+    snapped = np.where(z < settings.bound_snap, 0.0, np.where(z > 1.0 - settings.bound_snap, 1.0, z))
+    if settings.bound_snap > 0 and not np.array_equal(snapped, z):
+        g_snapped, result_snapped = constraint_rows(snapped), evaluate_rows(snapped)
+        if (
+            bool(result_snapped["feasible"][0])
+            and np.max(g_snapped) <= max(np.max(g), 0.0)
+            and result_snapped["J"][0] <= result["J"][0]
+        ):
+            return snapped, g_snapped, result_snapped
+    return z, g, result
+
+
+def polish(
+    problem: Problem,
+    starts,
+    *,
+    weights=None,
+    settings: PolishSettings | None = None,
+    evaluator: BatchEvaluator | None = None,
+) -> PolishResult:
+    """Polish designs with IPOPT and keep the best one only if it is feasible and no worse.
+
+    Args:
+        problem: The design problem (bounds, target, workspace, constraints...).
+        starts: Start designs (k, 11) or (11,); the first is the reference (the GA's best).
+        weights: (w_T, w_I, w_M) or :class:`Weights` (default: the problem's).
+        settings: IPOPT settings.
+        evaluator: A batch evaluator of ``problem`` to reuse.
+    """
+    settings = PolishSettings() if settings is None else settings
+    weights = problem.weights if weights is None else weights
+    if not isinstance(weights, Weights):
+        weights = Weights.from_sequence(weights)
+    w = np.array(weights.as_tuple())
+    starts = np.atleast_2d(np.asarray(starts, dtype=float))
+    evaluator = evaluator if evaluator is not None else BatchEvaluator(problem, threads=1)
+    lower, upper = problem.bounds.as_arrays()
+    span = upper - lower
+    scale = np.where(span > 0, span, 1.0)
+    reference = evaluator.evaluate(starts[:1], w)
+    reference_J, reference_violation = float(reference["J"][0]), float(reference["violation"][0])
+    if not settings.enabled:
+        return PolishResult(
+            Design.from_array(starts[0]),
+            reference_J,
+            reference_violation,
+            False,
+            reference_J,
+            reference_violation,
+            (),
+            None,
+        )
+    solver, constraints, _ = _nlp(problem.workspace, settings)
+    params = problem.parameters()
+    p = np.concatenate([w, params, lower, span])
+    attempts = []
+    for start in starts:
+        before = evaluator.evaluate(start[None, :], w)
+        z0 = np.clip(np.where(span > 0, (start - lower) / scale, 0.0), 0.0, 1.0)
+        t0 = time.perf_counter()
+        try:
+            solution = solver(x0=z0, p=p, lbx=0.0, ubx=np.where(span > 0, 1.0, 0.0), ubg=-settings.constraint_margin)
+            stats = solver.stats()
+            z = np.clip(np.asarray(solution["x"]).ravel(), 0.0, 1.0)
+        except RuntimeError as exc:  # IPOPT gave up with an error: record it, keep the start
+            stats = {"return_status": f"error: {str(exc).splitlines()[0][:200]}", "success": False, "iter_count": 0}
+            z = z0
+        seconds = time.perf_counter() - t0
+        z, g, after = _snap_to_bounds(
+            z,
+            settings,
+            lambda zz: np.asarray(constraints(zz, params, lower, span)).ravel(),
+            lambda zz: evaluator.evaluate((lower + span * zz)[None, :], w),
+        )
+        x = np.clip(lower + span * z, lower, upper)
+        max_g = float(np.max(g)) if g.size else -math.inf
+        finite = bool(np.isfinite(after["J"][0]) and np.all(np.isfinite(g)))
+        feasible = finite and max_g <= settings.feasibility_tolerance and bool(after["feasible"][0])
+        attempts.append(
+            PolishAttempt(
+                start=start.copy(),
+                start_J=float(before["J"][0]),
+                start_violation=float(before["violation"][0]),
+                x=x,
+                J=float(after["J"][0]),
+                status=str(stats.get("return_status", "unknown")),
+                success=bool(stats.get("success", False)),
+                iterations=int(stats.get("iter_count", -1)),
+                max_constraint=max_g,
+                violation=float(after["violation"][0]),
+                feasible=feasible,
+                seconds=seconds,
+                evaluations={
+                    name: int(stats.get(f"n_call_nlp_{name}", 0)) for name in ("f", "g", "grad_f", "jac_g", "hess_l")
+                },
+            )
+        )
+    candidates = [i for i, a in enumerate(attempts) if a.feasible]
+    chosen = min(candidates, key=lambda i: (attempts[i].J, i)) if candidates else None
+    if chosen is not None and (reference_violation > 0 or attempts[chosen].J <= reference_J):
+        kept = attempts[chosen]
+        return PolishResult(
+            Design.from_array(kept.x),
+            kept.J,
+            kept.violation,
+            True,
+            reference_J,
+            reference_violation,
+            tuple(attempts),
+            chosen,
+        )
+    return PolishResult(
+        Design.from_array(starts[0]),
+        reference_J,
+        reference_violation,
+        False,
+        reference_J,
+        reference_violation,
+        tuple(attempts),
+        None,
+    )

@@ -1,0 +1,488 @@
+"""The weight scan: GA + IPOPT for every weight combination in parallel processes, resumable (MODEL.md s. 9).
+
+Folder layout (``folder`` is the scan's results folder)::
+
+    folder/scan/scan.json                     fingerprint of the scan (problem, settings, seed, grid)
+    folder/scan/wT0.9_wI0.0_wM0.1.json        one file per finished combination (OptimizationRun record)
+    folder/scan/torque_only.json              the independent torque-only design (same record)
+
+Each file is written atomically by the process that computed it as soon as it finishes, so an
+interrupted scan (Ctrl-C, a killed process) keeps every finished combination, and a resumed scan
+runs only the missing ones. A file counts only if its fingerprint matches the scan's.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import multiprocessing
+import os
+import signal
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from ..errors import ConfigError
+from ..io.atomic import json_ready, read_json, write_json_atomic
+from ..model.design import Design
+from ..model.evaluator import BatchEvaluator, evaluate
+from ..model.problem import Problem, Weights
+from .ga import GASettings
+from .polish import PolishSettings
+from .protocol import TORQUE_ONLY_WEIGHTS, run_protocol, torque_only_problem, weights_seed
+from .selection import DesignComparison, Selection, SelectionSettings, compare_designs, select_compromise
+
+__all__ = [
+    "SCAN_FOLDER",
+    "TORQUE_ONLY_NAME",
+    "ScanSettings",
+    "ScanEntry",
+    "ScanResult",
+    "ScanSummary",
+    "ScanInterrupted",
+    "weight_grid",
+    "combination_name",
+    "scan_fingerprint",
+    "run_scan",
+    "summarize_scan",
+]
+
+SCAN_FOLDER = "scan"
+TORQUE_ONLY_NAME = "torque_only"
+_FINGERPRINT_FILE = "scan.json"
+
+
+@dataclass(frozen=True)
+class ScanSettings:
+    """The weight grid and how to run it.
+
+    Attributes:
+        step: Grid step of w_I and w_M (paper: 0.1).
+        max_inertia: Largest w_I (paper: 0.5).
+        max_mass: Largest w_M (paper: 0.5); w_T = 1 - w_I - w_M, combinations with w_T < 0 are skipped.
+        workers: Parallel processes (None: one per core).
+        torque_only: Also compute the independent torque-only design.
+    """
+
+    step: float = 0.1
+    max_inertia: float = 0.5
+    max_mass: float = 0.5
+    workers: int | None = None
+    torque_only: bool = True
+
+    def __post_init__(self):
+        for key in ("step", "max_inertia", "max_mass"):
+            value = getattr(self, key)
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not math.isfinite(value)
+                or not 0 <= value <= 1
+                or (key == "step" and value <= 0)
+            ):
+                allowed = "(0, 1]" if key == "step" else "[0, 1]"
+                raise ConfigError(
+                    f"scan.{key} must be a number in {allowed}, got {value!r}", key=f"scan.{key}", value=value
+                )
+            object.__setattr__(self, key, float(value))
+        for key in ("max_inertia", "max_mass"):
+            count = getattr(self, key) / self.step
+            if abs(count - round(count)) > 1e-9:
+                raise ConfigError(
+                    f"scan.{key} ({getattr(self, key):g}) must be a multiple of scan.step ({self.step:g})",
+                    key=f"scan.{key}",
+                    value=getattr(self, key),
+                )
+        if self.workers is not None and (
+            isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1
+        ):
+            raise ConfigError(
+                f"scan.workers must be a positive integer, got {self.workers!r}", key="scan.workers", value=self.workers
+            )
+        if not isinstance(self.torque_only, bool):
+            raise ConfigError(
+                f"scan.torque_only must be true or false, got {self.torque_only!r}",
+                key="scan.torque_only",
+                value=self.torque_only,
+            )
+
+    def to_dict(self) -> dict:
+        """JSON-ready settings."""
+        return asdict(self)
+
+
+def weight_grid(settings: ScanSettings | None = None) -> tuple[Weights, ...]:
+    """The weight combinations, w_I outer and w_M inner, each on the grid 0, step, ..., max.
+
+    With the paper's settings: 36 combinations from (1, 0, 0) to (0, 0.5, 0.5).
+    """
+    settings = ScanSettings() if settings is None else settings
+    grid = []
+    for i in range(int(round(settings.max_inertia / settings.step)) + 1):
+        for j in range(int(round(settings.max_mass / settings.step)) + 1):
+            inertia, mass = round(i * settings.step, 12), round(j * settings.step, 12)
+            torque = round(1.0 - inertia - mass, 12)
+            if torque >= 0:
+                grid.append(Weights(torque, inertia, mass))
+    return tuple(grid)
+
+
+def combination_name(weights: Weights) -> str:
+    """File stem of a combination, e.g. ``wT0.9_wI0.0_wM0.1``."""
+    return "_".join(
+        f"w{tag}{value:.10g}" if value % 1 else f"w{tag}{value:.1f}" for tag, value in zip("TIM", weights.as_tuple())
+    )
+
+
+def scan_fingerprint(
+    problem: Problem, ga_settings: GASettings, polish_settings: PolishSettings, scan_settings: ScanSettings, seed: int
+) -> dict:
+    """What determines the scan's numbers: problem (weights aside), GA/IPOPT settings, grid, seed, version."""
+    from .._version import __version__
+
+    problem_dict = problem.to_dict()
+    problem_dict.pop("weights")
+    scan = scan_settings.to_dict()
+    scan.pop("workers")  # results do not depend on the number of processes
+    return json_ready(
+        {
+            "cfb_pin": __version__,
+            "problem": problem_dict,
+            "ga": ga_settings.to_dict(),
+            "polish": polish_settings.to_dict(),
+            "scan": scan,
+            "seed": int(seed),
+        }
+    )
+
+
+def _hash(fingerprint: dict) -> str:
+    return hashlib.sha256(json.dumps(fingerprint, sort_keys=True).encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class ScanEntry:
+    """One finished combination, as stored on disk.
+
+    Attributes:
+        name: File stem (``wT0.9_wI0.0_wM0.1`` or ``torque_only``).
+        weights: Its weights.
+        seed: Seed of its GA.
+        design: Its final design.
+        metrics: Evaluator metrics of the design (METRIC_NAMES).
+        record: The whole stored record (OptimizationRun.to_dict() plus name and fingerprint).
+    """
+
+    name: str
+    weights: Weights
+    seed: int
+    design: Design
+    metrics: dict
+    record: dict = field(compare=False, repr=False)
+
+    @classmethod
+    def from_record(cls, record: dict) -> ScanEntry:
+        """Entry from a stored record."""
+        w = record["weights"]
+        return cls(
+            name=record["name"],
+            weights=Weights(w["torque"], w["inertia"], w["mass"]),
+            seed=record["seed"],
+            design=Design.from_dict(record["design"]),
+            metrics=dict(record["metrics"]),
+            record=record,
+        )
+
+
+@dataclass(frozen=True)
+class ScanResult:
+    """A finished scan.
+
+    Attributes:
+        entries: One entry per weight combination, in grid order.
+        torque_only: The independent torque-only design (None if not requested).
+        folder: The results folder.
+        fingerprint: The scan's fingerprint.
+        computed: Number of combinations computed by this call (the others were loaded from disk).
+        seconds: Wall time of this call, s.
+    """
+
+    entries: tuple
+    torque_only: ScanEntry | None
+    folder: Path
+    fingerprint: dict
+    computed: int
+    seconds: float = field(compare=False)
+
+
+class ScanInterrupted(KeyboardInterrupt):
+    """The scan was interrupted; every finished combination is on disk.
+
+    Attributes:
+        finished: Combinations on disk.
+        total: Combinations in the scan.
+        folder: The scan folder.
+    """
+
+    def __init__(self, finished: int, total: int, folder: Path):
+        super().__init__(
+            f"scan interrupted with {finished} of {total} combinations finished (kept in {folder}); "
+            f"run again with --resume to continue"
+        )
+        self.finished, self.total, self.folder = finished, total, folder
+
+
+@dataclass(frozen=True)
+class _Job:
+    name: str
+    problem: Problem
+    weights: Weights
+    seed: int
+    path: Path
+    fingerprint_hash: str
+    ga: GASettings
+    polish: PolishSettings
+
+
+_EVALUATORS: dict = {}
+
+
+def _evaluator(problem: Problem) -> BatchEvaluator:
+    if problem not in _EVALUATORS:
+        _EVALUATORS[problem] = BatchEvaluator(problem, threads=1)
+    return _EVALUATORS[problem]
+
+
+def _run_job(job: _Job) -> dict:
+    """Optimize one combination and write its file (runs in a worker process)."""
+    run = run_protocol(
+        job.problem,
+        weights=job.weights,
+        ga_settings=job.ga,
+        polish_settings=job.polish,
+        seed=job.seed,
+        evaluator=_evaluator(job.problem),
+    )
+    record = {"name": job.name, "fingerprint": job.fingerprint_hash, **run.to_dict()}
+    write_json_atomic(job.path, record)
+    return json_ready(record)
+
+
+def _ignore_interrupts():
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _pool(workers: int):
+    """A process pool whose workers ignore Ctrl-C (the parent handles it and terminates them).
+
+    Workers are forked where the platform allows it (no re-import of the caller's main module, so
+    scripts need no ``if __name__ == "__main__"`` guard), spawned elsewhere.
+    """
+    methods = multiprocessing.get_all_start_methods()
+    method = "fork" if "fork" in methods and sys.platform.startswith("linux") else "spawn"
+    return multiprocessing.get_context(method).Pool(workers, initializer=_ignore_interrupts)
+
+
+def _load(path: Path, fingerprint_hash: str) -> dict | None:
+    try:
+        record = read_json(path)
+    except (OSError, ValueError):
+        return None
+    return record if isinstance(record, dict) and record.get("fingerprint") == fingerprint_hash else None
+
+
+def _check_folder(scan_folder: Path, fingerprint: dict, resume: bool) -> None:
+    marker = scan_folder / _FINGERPRINT_FILE
+    if marker.exists():
+        if not resume:
+            raise ConfigError(
+                f"{scan_folder} already holds a scan: pass --resume (resume=True) to continue it, or "
+                f"choose another output folder",
+                key="out",
+                value=str(scan_folder),
+            )
+        stored = read_json(marker)
+        if stored != fingerprint:
+            differing = sorted(k for k in set(stored) | set(fingerprint) if stored.get(k) != fingerprint.get(k))
+            raise ConfigError(
+                f"{scan_folder} holds a scan with other settings ({', '.join(differing)} differ); "
+                f"choose another output folder",
+                key="out",
+                value=str(scan_folder),
+            )
+    elif any(scan_folder.glob("*.json")):
+        raise ConfigError(
+            f"{scan_folder} holds files but no {_FINGERPRINT_FILE}; choose another output folder",
+            key="out",
+            value=str(scan_folder),
+        )
+
+
+def run_scan(
+    problem: Problem,
+    folder,
+    *,
+    ga_settings: GASettings | None = None,
+    polish_settings: PolishSettings | None = None,
+    scan_settings: ScanSettings | None = None,
+    seed: int = 0,
+    resume: bool = False,
+    progress: bool = False,
+) -> ScanResult:
+    """Optimize every weight combination (and the torque-only design), in parallel, resumable.
+
+    Args:
+        problem: The design problem (its weights are replaced by each combination's).
+        folder: Results folder; the combinations go to ``folder/scan/``.
+        ga_settings: GA settings for every combination.
+        polish_settings: IPOPT settings for every combination.
+        scan_settings: Grid, workers and whether to add the torque-only design.
+        seed: Base seed; each combination's seed is :func:`~cfb_pin.optim.protocol.weights_seed` of it.
+        resume: Continue a scan already in ``folder`` (same fingerprint required).
+        progress: Show a progress bar over the combinations.
+
+    Raises:
+        ConfigError: The folder holds another scan, or a scan and ``resume`` is False.
+        ScanInterrupted: On Ctrl-C; finished combinations stay on disk.
+    """
+    ga_settings = GASettings() if ga_settings is None else ga_settings
+    polish_settings = PolishSettings() if polish_settings is None else polish_settings
+    scan_settings = ScanSettings() if scan_settings is None else scan_settings
+    start = time.perf_counter()
+    folder = Path(folder)
+    scan_folder = folder / SCAN_FOLDER
+    fingerprint = scan_fingerprint(problem, ga_settings, polish_settings, scan_settings, seed)
+    digest = _hash(fingerprint)
+    _check_folder(scan_folder, fingerprint, resume)
+    write_json_atomic(scan_folder / _FINGERPRINT_FILE, fingerprint)
+
+    jobs = [
+        _Job(
+            combination_name(w),
+            problem.replace(weights=w),
+            w,
+            weights_seed(seed, w),
+            scan_folder / f"{combination_name(w)}.json",
+            digest,
+            ga_settings,
+            polish_settings,
+        )
+        for w in weight_grid(scan_settings)
+    ]
+    if scan_settings.torque_only:
+        torque_problem = torque_only_problem(problem)
+        jobs.insert(
+            0,
+            _Job(
+                TORQUE_ONLY_NAME,
+                torque_problem,
+                TORQUE_ONLY_WEIGHTS,
+                weights_seed(seed, TORQUE_ONLY_WEIGHTS, tag=1),
+                scan_folder / f"{TORQUE_ONLY_NAME}.json",
+                digest,
+                ga_settings,
+                polish_settings,
+            ),
+        )
+    records = {job.name: _load(job.path, digest) for job in jobs}
+    records = {name: record for name, record in records.items() if record is not None}
+    pending = [job for job in jobs if job.name not in records]
+
+    workers = min(scan_settings.workers or os.cpu_count() or 1, max(len(pending), 1))
+    # The pool starts before the progress bar's monitor thread, so forked workers inherit no threads.
+    pool = _pool(workers) if workers > 1 else None
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(jobs), initial=len(jobs) - len(pending), desc="scan", unit="comb")
+    try:
+        if pool is None:
+            for job in pending:
+                records[job.name] = _run_job(job)
+                if bar is not None:
+                    bar.update(1)
+        else:
+            try:
+                for record in pool.imap_unordered(_run_job, pending):
+                    records[record["name"]] = record
+                    if bar is not None:
+                        bar.update(1)
+                        bar.set_postfix_str(record["name"], refresh=False)
+                pool.close()
+            except BaseException:
+                pool.terminate()
+                raise
+            finally:
+                pool.join()
+    except KeyboardInterrupt:
+        finished = sum(_load(job.path, digest) is not None for job in jobs)
+        raise ScanInterrupted(finished, len(jobs), scan_folder) from None
+    finally:
+        if bar is not None:
+            bar.close()
+
+    entries = tuple(ScanEntry.from_record(records[job.name]) for job in jobs if job.name != TORQUE_ONLY_NAME)
+    torque_only = ScanEntry.from_record(records[TORQUE_ONLY_NAME]) if TORQUE_ONLY_NAME in records else None
+    return ScanResult(
+        entries=entries,
+        torque_only=torque_only,
+        folder=folder,
+        fingerprint=fingerprint,
+        computed=len(pending),
+        seconds=time.perf_counter() - start,
+    )
+
+
+@dataclass(frozen=True)
+class ScanSummary:
+    """The selected compromise and its comparison with the torque-only designs.
+
+    Attributes:
+        selection: The selection rule's outcome over the scan entries.
+        compromise: The selected entry.
+        comparisons: DesignComparison of each torque-only design against the compromise:
+            ``torque_only`` (independent, s. 9) and ``scan_torque_only`` (the w_I = w_M = 0 entry), when present.
+    """
+
+    selection: Selection
+    compromise: ScanEntry
+    comparisons: tuple
+
+    def comparison(self, name: str) -> DesignComparison | None:
+        """The comparison called ``name``, or None."""
+        return next((c for c in self.comparisons if c.name == name), None)
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary."""
+        return {
+            "selection": self.selection.to_dict(),
+            "compromise": self.compromise.name,
+            "compromise_weights": list(self.compromise.weights.as_tuple()),
+            "comparisons": {c.name: c.to_dict() for c in self.comparisons},
+        }
+
+
+def summarize_scan(result: ScanResult, problem: Problem, settings: SelectionSettings | None = None) -> ScanSummary:
+    """Select the compromise among the scan entries and compare it with the torque-only designs.
+
+    Raises:
+        SelectionError: No entry passes the selection filter.
+    """
+    selection = select_compromise([entry.metrics for entry in result.entries], settings)
+    compromise = result.entries[selection.index]
+    reference = evaluate(compromise.design, problem)
+    density = problem.material.density
+    comparisons = []
+    if result.torque_only is not None:
+        comparisons.append(
+            compare_designs("torque_only", evaluate(result.torque_only.design, problem), reference, density)
+        )
+    scan_torque = next((e for e in result.entries if e.weights.inertia == 0 and e.weights.mass == 0), None)
+    if scan_torque is not None:
+        comparisons.append(
+            compare_designs("scan_torque_only", evaluate(scan_torque.design, problem), reference, density)
+        )
+    return ScanSummary(selection=selection, compromise=compromise, comparisons=tuple(comparisons))

@@ -1,0 +1,205 @@
+"""Choosing the compromise design among scan candidates, and comparing it with torque-only designs (MODEL.md s. 9).
+
+Selection rule: keep the feasible candidates with E_T below a threshold (2.0 N mm), min-max normalise
+E_T, I_mean, M and d_G over the kept candidates, and take the lowest mean of the normalised values.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..errors import CfbPinError, ConfigError
+from ..model.evaluator import Evaluation
+from ..model.geometry import pose
+from ..model.mass_properties import centre_of_mass, components
+
+__all__ = [
+    "SELECTION_METRICS",
+    "SelectionSettings",
+    "SelectionError",
+    "Selection",
+    "select_compromise",
+    "com_offsets",
+    "DesignComparison",
+    "compare_designs",
+]
+
+#: Metrics the selection score averages (all to be minimized): N mm, g mm^2, g, mm.
+SELECTION_METRICS = ("E_T", "I_mean", "M", "d_G")
+
+
+class SelectionError(CfbPinError, ValueError):
+    """No scan candidate passes the selection filter."""
+
+
+@dataclass(frozen=True)
+class SelectionSettings:
+    """Settings of the selection rule.
+
+    Attributes:
+        max_torque_rmse: Candidates need E_T strictly below this, N mm (paper: 2.0).
+    """
+
+    max_torque_rmse: float = 2.0
+
+    def __post_init__(self):
+        value = self.max_torque_rmse
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+            raise ConfigError(
+                f"selection.max_torque_rmse must be a positive number of N mm, got {value!r}",
+                key="selection.max_torque_rmse",
+                value=value,
+            )
+        object.__setattr__(self, "max_torque_rmse", float(value))
+
+    def to_dict(self) -> dict:
+        """JSON-ready settings."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Selection:
+    """Outcome of the selection rule over n candidates.
+
+    Attributes:
+        index: Index of the compromise candidate.
+        kept: (n,) True for candidates that are feasible with E_T < max_torque_rmse.
+        normalized: (n, 4) min-max normalised SELECTION_METRICS (NaN for candidates not kept).
+        scores: (n,) mean of the normalised metrics (NaN for candidates not kept).
+        settings: The selection settings.
+    """
+
+    index: int
+    kept: np.ndarray
+    normalized: np.ndarray
+    scores: np.ndarray
+    settings: SelectionSettings
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary (NaN written as null)."""
+
+        def clean(values):
+            return [None if not math.isfinite(v) else float(v) for v in values]
+
+        return {
+            "index": self.index,
+            "kept": [bool(k) for k in self.kept],
+            "scores": clean(self.scores),
+            "normalized": [clean(row) for row in self.normalized],
+            "metrics": list(SELECTION_METRICS),
+            "settings": self.settings.to_dict(),
+        }
+
+
+def select_compromise(candidates: Sequence[Mapping], settings: SelectionSettings | None = None) -> Selection:
+    """Apply the selection rule to candidates' metrics.
+
+    Args:
+        candidates: One mapping per candidate with ``E_T`` (N mm), ``I_mean`` (g mm^2), ``M`` (g),
+            ``d_G`` (mm) and ``feasible``.
+        settings: The selection settings.
+
+    Raises:
+        SelectionError: No feasible candidate has E_T below the threshold.
+
+    Ties (equal scores) go to the first candidate. A metric equal over every kept candidate
+    normalises to 0 for all of them.
+    """
+    settings = SelectionSettings() if settings is None else settings
+    n = len(candidates)
+    values = np.array([[float(c[name]) for name in SELECTION_METRICS] for c in candidates]).reshape(n, -1)
+    feasible = np.array([bool(c["feasible"]) for c in candidates], dtype=bool)
+    kept = feasible & np.isfinite(values).all(axis=1) & (values[:, 0] < settings.max_torque_rmse)
+    if not kept.any():
+        raise SelectionError(
+            f"No feasible candidate has E_T < {settings.max_torque_rmse:g} N mm (selection.max_torque_rmse); "
+            f"the smallest E_T among {int(feasible.sum())} feasible candidates is "
+            f"{np.min(values[feasible, 0]) if feasible.any() else math.nan:g} N mm"
+        )
+    low = values[kept].min(axis=0)
+    spread = values[kept].max(axis=0) - low
+    normalized = np.full(values.shape, np.nan)
+    normalized[kept] = np.where(spread > 0, (values[kept] - low) / np.where(spread > 0, spread, 1.0), 0.0)
+    scores = np.full(n, np.nan)
+    scores[kept] = normalized[kept].mean(axis=1)
+    index = int(np.flatnonzero(kept)[np.argmin(scores[kept])])
+    return Selection(index=index, kept=kept, normalized=normalized, scores=scores, settings=settings)
+
+
+def com_offsets(evaluation: Evaluation, density: float) -> np.ndarray:
+    """|r_G(dtheta_j) - r_G(0)| at every workspace sample, mm (their mean is d_G).
+
+    Args:
+        evaluation: A full evaluation of the design (:func:`cfb_pin.model.evaluator.evaluate`).
+        density: Material density of the problem, g/mm^3.
+    """
+    x = ca.DM(evaluation.design.to_array())
+    installed = np.asarray(centre_of_mass(components(pose(0.0, x), x, density))).ravel()
+    com = np.stack([evaluation.samples["com_x"], evaluation.samples["com_y"]], axis=1)
+    return np.linalg.norm(com - installed, axis=1)
+
+
+@dataclass(frozen=True)
+class DesignComparison:
+    """A design against a reference (the compromise), as the paper reports it.
+
+    Attributes:
+        name: Label of the compared design (e.g. ``torque_only``).
+        E_T: (compared, reference) torque RMSE, N mm.
+        I_mean: (compared, reference) mean equivalent inertia, g mm^2.
+        M: (compared, reference) mass, g.
+        d_G: (compared, reference) mean COM offset, mm.
+        d_G_sd: (compared, reference) standard deviation of the COM offset over the samples, mm.
+        inertia_ratio: I_mean(compared) / I_mean(reference).
+        mass_ratio: M(compared) / M(reference).
+        com_offset_ratio: d_G(compared) / d_G(reference).
+        torque_rmse_ratio: E_T(compared) / E_T(reference).
+    """
+
+    name: str
+    E_T: tuple
+    I_mean: tuple
+    M: tuple
+    d_G: tuple
+    d_G_sd: tuple
+    inertia_ratio: float
+    mass_ratio: float
+    com_offset_ratio: float
+    torque_rmse_ratio: float
+
+    def to_dict(self) -> dict:
+        """JSON-ready comparison."""
+        return {key: (list(value) if isinstance(value, tuple) else value) for key, value in asdict(self).items()}
+
+
+def compare_designs(name: str, compared: Evaluation, reference: Evaluation, density: float) -> DesignComparison:
+    """Ratios of inertia, mass, COM offset and torque RMSE of ``compared`` over ``reference``.
+
+    Args:
+        name: Label of the compared design.
+        compared: Full evaluation of the compared design (e.g. the torque-only design).
+        reference: Full evaluation of the reference (the compromise design).
+        density: Material density, g/mm^3 (for the COM offset spread).
+    """
+
+    def ratio(a, b):
+        return float(a / b) if b != 0 else math.inf
+
+    sd = (float(np.std(com_offsets(compared, density))), float(np.std(com_offsets(reference, density))))
+    return DesignComparison(
+        name=name,
+        E_T=(compared.E_T, reference.E_T),
+        I_mean=(compared.I_mean, reference.I_mean),
+        M=(compared.M, reference.M),
+        d_G=(compared.d_G, reference.d_G),
+        d_G_sd=sd,
+        inertia_ratio=ratio(compared.I_mean, reference.I_mean),
+        mass_ratio=ratio(compared.M, reference.M),
+        com_offset_ratio=ratio(compared.d_G, reference.d_G),
+        torque_rmse_ratio=ratio(compared.E_T, reference.E_T),
+    )

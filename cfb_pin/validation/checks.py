@@ -1,0 +1,704 @@
+"""Multibody validation runs of a design: the actuator conditions, the branch's quasi-static sweep, the energy check.
+
+Builds the package's own URDFs (:mod:`cfb_pin.description.urdf`), reads them with :mod:`cfb_pin.multibody.loader`
+and runs them through the Pinocchio engine of :mod:`cfb_pin.multibody.system`. The closed-form torque model
+(:mod:`cfb_pin.model.antagonistic`) enters only as the reference the results are compared with.
+
+Defaults (all parameters): carriers prescribed exactly (rheonomic constraints); output inertia and damping
+from the actuator file (:class:`cfb_pin.description.urdf.ActuatorLayout`: an aluminium output disc of radius l4 / 2 and
+thickness t, Oldham discs of radius b / 2, output damping 5e-4 N m s/rad, i.e. a damping ratio of ~0.08 for
+the Table II design, whose output sees ~7.5e-5 kg m^2 in all); no gravity (the actuator lies in a
+horizontal plane); RK4 with the step :data:`cfb_pin.multibody.system.DEFAULT_TIME_STEP` (5e-4 s) and projection.
+Simulation quantities are SI; reports give angles in rad and torques in N mm.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..description.urdf import ACTUATOR_BRANCH_PREFIXES, ActuatorLayout, actuator_urdf, branch_urdf
+from ..errors import ConfigError
+from ..model.antagonistic import branch_curve, equilibrium, output_stiffness, reference_response
+from ..model.conditions import PAPER_RESPONSES, Condition, Constant, default_conditions
+from ..model.design import Design
+from ..model.target import PAPER_TARGET, PAPER_WORKSPACE, Target, Workspace
+from ..multibody.loader import LoopModel, load_model, solve_branch, solve_closure
+from ..multibody.system import ConstrainedSystem, LinearSpring, SimulationResult, SimulationSettings, simulate
+from ..units import nm_to_nmm, nmm_to_nm
+
+__all__ = [
+    "CARRIER_JOINTS",
+    "OUTPUT_JOINT",
+    "PAPER_SWEEP_RMSE",
+    "ActuatorModel",
+    "actuator_model",
+    "BranchModel",
+    "branch_model",
+    "OutputDynamics",
+    "output_dynamics",
+    "ConditionReport",
+    "run_condition",
+    "simulate_condition",
+    "SweepReport",
+    "quasi_static_sweep",
+    "EnergyReport",
+    "energy_check",
+    "ConvergenceReport",
+    "step_halving",
+    "ValidationReport",
+    "validate_design",
+]
+
+#: Joints of the carriers (prescribed) and of the output (free), as named by :mod:`cfb_pin.description.urdf`.
+CARRIER_JOINTS = ("carrier_1", "carrier_2")
+OUTPUT_JOINT = "output"
+#: The paper's RMSE of the ADAMS post-processed torque curve to the target, N mm (its compromise design).
+PAPER_SWEEP_RMSE = 2.57
+
+
+def _springs(loop_model: LoopModel) -> tuple[LinearSpring, ...]:
+    return tuple(LinearSpring(s.name, s.frame1, s.frame2, s.stiffness, s.rest_length) for s in loop_model.springs)
+
+
+@dataclass(frozen=True)
+class ActuatorModel:
+    """The antagonistic actuator as a constrained Pinocchio system.
+
+    Attributes:
+        design: The branch design.
+        layout: Output, Oldham and damping choices of the file.
+        loop_model: The URDF read into Pinocchio (tree + loop constraints + springs).
+        system: The constrained system used for dynamics (damping from the file unless overridden).
+    """
+
+    design: Design
+    layout: ActuatorLayout
+    loop_model: LoopModel
+    system: ConstrainedSystem
+
+    def flexions(self, q) -> tuple[float, float]:
+        """(d1, d2): each four-bar's flexion (input + coupler joint coordinates) at q, rad."""
+        out = []
+        for prefix in ACTUATOR_BRANCH_PREFIXES:
+            bar = self.loop_model.four_bar(f"{prefix}hinge_Q")
+            out.append(
+                float(q[self.loop_model.q_index(bar.input_joint)] + q[self.loop_model.q_index(bar.coupler_joint)])
+            )
+        return out[0], out[1]
+
+    def joint_value(self, q, joint: str) -> float:
+        """Coordinate of a one-dof joint, rad or m."""
+        return float(q[self.loop_model.q_index(joint)])
+
+    def closed_configuration(self, u1: float, u2: float, q_out: float) -> np.ndarray:
+        """The closed configuration with carriers at (u1, u2) and output at q_out, rad."""
+        return solve_closure(
+            self.loop_model, None, fixed={CARRIER_JOINTS[0]: u1, CARRIER_JOINTS[1]: u2, OUTPUT_JOINT: q_out}
+        ).q
+
+
+def actuator_model(design: Design, layout: ActuatorLayout | None = None, *, damping=None) -> ActuatorModel:
+    """Build the actuator system of ``design``.
+
+    Args:
+        design: The branch design.
+        layout: Actuator file choices (default :class:`ActuatorLayout`, whose output_damping is the
+            output joint's viscous damping, N m s/rad).
+        damping: Override of the per-dof damping, (nv,) or one value for all dofs, N m s/rad (e.g. 0.0 for
+            energy checks).
+    """
+    layout = ActuatorLayout() if layout is None else layout
+    loop_model = load_model(actuator_urdf(design, layout=layout))
+    system = ConstrainedSystem(loop_model.model, loop_model.constraint_models, _springs(loop_model), damping=damping)
+    return ActuatorModel(design=design, layout=layout, loop_model=loop_model, system=system)
+
+
+@dataclass(frozen=True)
+class OutputDynamics:
+    """The output's linearised dynamics with the carriers held, from the multibody model.
+
+    Attributes:
+        u1, u2: Carrier angles, rad.
+        q: Output angle it is linearised about, rad.
+        inertia: Effective inertia of everything that moves when q moves (output disc, Oldham parts and the
+            branch links, through the closures), n^T M n with n the constraint null space scaled to dq = 1,
+            kg m^2.
+        stiffness: dtau/dq of the multibody holding torque on the output (constraint statics), N mm/rad.
+        analytic_stiffness: K_q = K_B(d1) + K_B(d2) of the closed-form model, N mm/rad (reference).
+        damping: n^T C n, N m s/rad.
+        natural_frequency: sqrt(K / I) / (2 pi), Hz.
+        damping_ratio: c / (2 sqrt(K I)).
+    """
+
+    u1: float
+    u2: float
+    q: float
+    inertia: float
+    stiffness: float
+    analytic_stiffness: float
+    damping: float
+    natural_frequency: float
+    damping_ratio: float
+
+
+def output_dynamics(actuator: ActuatorModel, u1: float, u2: float, q_out: float | None = None) -> OutputDynamics:
+    """Linearise the output about (u1, u2, q_out) with the carriers held (default q_out: the reference equilibrium)."""
+    system = actuator.system
+    q_out = float(equilibrium(actuator.design, u1, u2)) if q_out is None else float(q_out)
+    out = system.velocity_index(OUTPUT_JOINT)
+    direction = np.zeros(system.model.nv)
+    direction[out] = 1.0
+
+    def holding(angle):
+        q = actuator.closed_configuration(u1, u2, angle)
+        return system.holding_force(q, direction, held=CARRIER_JOINTS).holding_force
+
+    h = 1e-5
+    stiffness = (holding(q_out + h) - holding(q_out - h)) / (2 * h)  # N m/rad
+    q = actuator.closed_configuration(u1, u2, q_out)
+    n = system.null_space(q, CARRIER_JOINTS)[:, 0]
+    n = n / n[out]
+    mass = pin.crba(system.model, system.data, q)
+    mass = np.triu(mass) + np.triu(mass, 1).T
+    inertia = float(n @ mass @ n)
+    damping = float(n @ (system.damping * n))
+    return OutputDynamics(
+        u1=float(u1),
+        u2=float(u2),
+        q=q_out,
+        inertia=inertia,
+        stiffness=nm_to_nmm(stiffness),
+        analytic_stiffness=float(output_stiffness(actuator.design, u1, u2, q_out)),
+        damping=damping,
+        natural_frequency=math.sqrt(stiffness / inertia) / (2 * math.pi),
+        damping_ratio=damping / (2 * math.sqrt(stiffness * inertia)),
+    )
+
+
+@dataclass(frozen=True)
+class ConditionReport:
+    """Multibody response to one input condition, beside the analytic reference.
+
+    Attributes:
+        name: Condition name.
+        condition: The condition's description (JSON-ready).
+        time: Recorded times, s.
+        u1, u2: Carrier angles of the multibody model, rad.
+        q: Output angle of the multibody model, rad.
+        q_reference: Quasi-static analytic response, rad.
+        d1, d2: Branch flexions of the multibody model (four-bar joint coordinates), rad.
+        output_torque: Torque the two branches apply to the output through the Oldham welds (generalized
+            loop-constraint force on the output joint), N mm.
+        spring_torque: tau_B(d1) - tau_B(d2) of the analytic model at the multibody flexions, N mm.
+        carrier_torque: Drive torques of carrier 1 and 2 (n, 2), N mm.
+        loop_gap: Largest loop point gap at each recorded time, m.
+        loop_angle_gap: Largest weld rotation residual, rad.
+        final_q, rmse, max_error: Final multibody q, RMSE and max |q - q_reference|, rad.
+        time_step: RK4 step, s.
+        wall_time: Integration wall time, s.
+        paper: The paper's final q / RMSE / max error for this condition, if it is a default condition.
+        dynamics: The output's linearised dynamics at the final carrier angles (what sets the lag).
+    """
+
+    name: str
+    condition: dict
+    time: np.ndarray
+    u1: np.ndarray
+    u2: np.ndarray
+    q: np.ndarray
+    q_reference: np.ndarray
+    d1: np.ndarray
+    d2: np.ndarray
+    output_torque: np.ndarray
+    spring_torque: np.ndarray
+    carrier_torque: np.ndarray
+    loop_gap: np.ndarray
+    loop_angle_gap: np.ndarray
+    final_q: float
+    rmse: float
+    max_error: float
+    time_step: float
+    wall_time: float
+    paper: dict | None = None
+    dynamics: OutputDynamics | None = None
+
+    @property
+    def error(self) -> np.ndarray:
+        """q - q_reference, rad."""
+        return self.q - self.q_reference
+
+    @property
+    def simulated_per_wall_second(self) -> float:
+        """Simulated seconds per wall-clock second."""
+        return float(self.time[-1] - self.time[0]) / self.wall_time if self.wall_time > 0 else math.inf
+
+    def summary(self) -> dict:
+        """Scalar results (JSON-ready)."""
+        return {
+            "name": self.name,
+            "final_q": self.final_q,
+            "rmse": self.rmse,
+            "max_error": self.max_error,
+            "max_loop_gap_m": float(np.max(self.loop_gap)),
+            "max_loop_angle_gap_rad": float(np.max(self.loop_angle_gap)),
+            "max_abs_output_torque_nmm": float(np.max(np.abs(self.output_torque))),
+            "time_step_s": self.time_step,
+            "wall_time_s": self.wall_time,
+            "simulated_seconds_per_wall_second": self.simulated_per_wall_second,
+            "paper": self.paper,
+            "output_dynamics": None if self.dynamics is None else vars(self.dynamics),
+        }
+
+    def to_dict(self) -> dict:
+        """Summary, condition and time series (JSON-ready)."""
+        series = {
+            k: np.asarray(getattr(self, k)).tolist()
+            for k in (
+                "time",
+                "u1",
+                "u2",
+                "q",
+                "q_reference",
+                "d1",
+                "d2",
+                "output_torque",
+                "spring_torque",
+                "loop_gap",
+                "loop_angle_gap",
+            )
+        }
+        series["carrier_torque"] = np.asarray(self.carrier_torque).tolist()
+        return {"summary": self.summary(), "condition": self.condition, "series": series}
+
+
+def _initial_state(actuator: ActuatorModel, condition: Condition):
+    (u1, du1, _), (u2, du2, _) = condition.inputs(0.0)
+    q_ref0 = float(reference_response(actuator.design, condition, np.array([0.0])).q[0])
+    q0 = actuator.closed_configuration(float(u1), float(u2), q_ref0)
+    v0 = np.zeros(actuator.system.model.nv)
+    v0 = actuator.system.project_velocity(q0, v0, [float(du1), float(du2)], CARRIER_JOINTS)
+    return q0, v0
+
+
+def run_condition(
+    actuator: ActuatorModel, condition: Condition, settings: SimulationSettings | None = None
+) -> SimulationResult:
+    """The raw multibody trajectory of ``condition`` (carriers prescribed, load on the output)."""
+    q0, v0 = _initial_state(actuator, condition)
+    load = _NmHistory(condition.load)
+    return simulate(
+        actuator.system,
+        q0,
+        v0,
+        condition.duration,
+        prescribed={CARRIER_JOINTS[0]: condition.u1, CARRIER_JOINTS[1]: condition.u2},
+        applied={OUTPUT_JOINT: load},
+        settings=settings,
+    )
+
+
+@dataclass(frozen=True)
+class _NmHistory:
+    """A load history in N mm seen in N m (the simulation's unit)."""
+
+    history: object
+
+    def evaluate(self, t):
+        value, rate, accel = self.history.evaluate(t)
+        return tuple(nmm_to_nm(np.asarray(v, dtype=float)) for v in (value, rate, accel))
+
+
+def simulate_condition(
+    actuator: ActuatorModel, condition: Condition, settings: SimulationSettings | None = None
+) -> ConditionReport:
+    """Simulate ``condition`` and compare the output angle with the analytic quasi-static reference."""
+    result = run_condition(actuator, condition, settings)
+    lm = actuator.loop_model
+    qi = {name: lm.q_index(name) for name in CARRIER_JOINTS + (OUTPUT_JOINT,)}
+    vi_out = actuator.system.velocity_index(OUTPUT_JOINT)
+    u1 = result.q[:, qi[CARRIER_JOINTS[0]]]
+    u2 = result.q[:, qi[CARRIER_JOINTS[1]]]
+    q = result.q[:, qi[OUTPUT_JOINT]]
+    flex = np.array([actuator.flexions(row) for row in result.q])
+    reference = reference_response(actuator.design, condition, result.time)
+    error = q - reference.q
+    curve = branch_curve(actuator.design)
+    spring_torque = curve.torque(flex[:, 0]) - curve.torque(flex[:, 1])
+    return ConditionReport(
+        name=condition.name,
+        condition=condition.to_dict(),
+        time=result.time,
+        u1=u1,
+        u2=u2,
+        q=q,
+        q_reference=reference.q,
+        d1=flex[:, 0],
+        d2=flex[:, 1],
+        output_torque=nm_to_nmm(result.constraint_force[:, vi_out]),
+        spring_torque=spring_torque,
+        carrier_torque=nm_to_nmm(result.prescribed_force),
+        loop_gap=result.loop_gap,
+        loop_angle_gap=result.loop_angle_gap,
+        final_q=float(q[-1]),
+        rmse=float(np.sqrt(np.mean(error**2))),
+        max_error=float(np.max(np.abs(error))),
+        time_step=result.time_step,
+        wall_time=result.wall_time,
+        paper=(vars(PAPER_RESPONSES[condition.name]) if condition.name in PAPER_RESPONSES else None),
+        dynamics=output_dynamics(actuator, float(u1[-1]), float(u2[-1]), float(reference.q[-1])),
+    )
+
+
+@dataclass(frozen=True)
+class BranchModel:
+    """One branch (ground link fixed) as a constrained Pinocchio system, for statics.
+
+    Attributes:
+        design: The design.
+        loop_model: The branch URDF read into Pinocchio.
+        system: The constrained system (springs from the file).
+    """
+
+    design: Design
+    loop_model: LoopModel
+    system: ConstrainedSystem
+
+    def flexion_gradient(self, q) -> np.ndarray:
+        """d(flexion)/dq: z rotation rate of the coupler frame relative to the ground frame (nv,)."""
+        bar = self.loop_model.four_bar(0)
+        model, data = self.system.model, self.system.data
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        rows = [
+            pin.getFrameJacobian(model, data, model.getFrameId(link), pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[5]
+            for link in (bar.coupler_link, bar.ground_link)
+        ]
+        return rows[0] - rows[1]
+
+
+def branch_model(design: Design) -> BranchModel:
+    """The branch system of ``design`` from :func:`cfb_pin.description.urdf.branch_urdf`."""
+    loop_model = load_model(branch_urdf(design))
+    return BranchModel(
+        design, loop_model, ConstrainedSystem(loop_model.model, loop_model.constraint_models, _springs(loop_model))
+    )
+
+
+@dataclass(frozen=True)
+class SweepReport:
+    """Quasi-static flexion sweep of one branch through the multibody model.
+
+    Attributes:
+        flexion: Flexions, rad.
+        torque: Multibody holding torque (Lagrange-multiplier statics), N mm.
+        null_space_torque: The same from the null-space route, N mm.
+        analytic_torque: Closed-form tau_B (reference only), N mm.
+        target_torque: tau_ref, N mm.
+        loop_gap: Closure residual at each flexion, m.
+        max_difference: max |torque - analytic_torque|, N mm.
+        rmse_to_target: RMSE of the multibody curve to the target, N mm.
+        analytic_rmse_to_target: RMSE of the closed-form curve to the target (E_T), N mm.
+        paper_rmse: The paper's ADAMS post-processed RMSE (for its own design and target), N mm.
+    """
+
+    flexion: np.ndarray
+    torque: np.ndarray
+    null_space_torque: np.ndarray
+    analytic_torque: np.ndarray
+    target_torque: np.ndarray
+    loop_gap: np.ndarray
+    max_difference: float
+    rmse_to_target: float
+    analytic_rmse_to_target: float
+    paper_rmse: float = PAPER_SWEEP_RMSE
+
+    def summary(self) -> dict:
+        """Scalar results (JSON-ready)."""
+        return {
+            "samples": int(self.flexion.size),
+            "max_difference_nmm": self.max_difference,
+            "rmse_to_target_nmm": self.rmse_to_target,
+            "analytic_rmse_to_target_nmm": self.analytic_rmse_to_target,
+            "max_loop_gap_m": float(np.max(self.loop_gap)),
+            "paper_adams_rmse_nmm": self.paper_rmse,
+        }
+
+    def to_dict(self) -> dict:
+        """Summary and curves (JSON-ready)."""
+        return {
+            "summary": self.summary(),
+            "series": {
+                k: np.asarray(getattr(self, k)).tolist()
+                for k in ("flexion", "torque", "null_space_torque", "analytic_torque", "target_torque", "loop_gap")
+            },
+        }
+
+
+def quasi_static_sweep(
+    design: Design, workspace: Workspace = PAPER_WORKSPACE, target: Target = PAPER_TARGET
+) -> SweepReport:
+    """Holding torque of the branch over the workspace from constrained statics of the multibody model.
+
+    At each flexion the closure is solved (:func:`cfb_pin.multibody.loader.solve_branch`), the spring
+    force acts on its two frames, and the torque on the flexion coordinate that balances it follows from
+    dU/dq = J^T lam + tau d(flexion)/dq with the constraint Jacobian J (no closed-form formula).
+    """
+    branch = branch_model(design)
+    flexions = workspace.flexions()
+    torque, null_torque, gaps = [], [], []
+    seed = None
+    for value in flexions:
+        solution = solve_branch(branch.loop_model, float(value), seed, tolerance=1e-14)
+        seed = solution.q
+        statics = branch.system.holding_force(solution.q, branch.flexion_gradient(solution.q))
+        torque.append(nm_to_nmm(statics.holding_force))
+        null_torque.append(nm_to_nmm(statics.null_space_force))
+        gaps.append(branch.system.loop_gaps(solution.q)[0])
+    torque, null_torque = np.array(torque), np.array(null_torque)
+    analytic = branch_curve(design).torque(flexions)
+    target_torque = target.torque(flexions)
+    return SweepReport(
+        flexion=flexions,
+        torque=torque,
+        null_space_torque=null_torque,
+        analytic_torque=analytic,
+        target_torque=target_torque,
+        loop_gap=np.array(gaps),
+        max_difference=float(np.max(np.abs(torque - analytic))),
+        rmse_to_target=float(np.sqrt(np.mean((torque - target_torque) ** 2))),
+        analytic_rmse_to_target=float(np.sqrt(np.mean((analytic - target_torque) ** 2))),
+    )
+
+
+@dataclass(frozen=True)
+class EnergyReport:
+    """Energy conservation of the undamped actuator with the carriers held.
+
+    Attributes:
+        time: Recorded times, s.
+        energy: Kinetic + spring energy, J.
+        initial_energy: J (all of it is exchanged between the springs and the moving bodies when the
+            carriers sit at zero preload).
+        max_drift: max |E - E0|, J.
+        max_relative_drift: max |E - E0| / E0.
+        max_loop_gap: m.
+        time_step: s.
+    """
+
+    time: np.ndarray
+    energy: np.ndarray
+    initial_energy: float
+    max_drift: float
+    max_relative_drift: float
+    max_loop_gap: float
+    time_step: float
+
+    def summary(self) -> dict:
+        """Scalar results (JSON-ready)."""
+        return {
+            "initial_energy_J": self.initial_energy,
+            "max_drift_J": self.max_drift,
+            "max_relative_drift": self.max_relative_drift,
+            "max_loop_gap_m": self.max_loop_gap,
+            "time_step_s": self.time_step,
+            "duration_s": float(self.time[-1]),
+        }
+
+
+def energy_check(
+    design: Design,
+    *,
+    carriers=(0.0, 0.0),
+    output_offset: float = 0.2,
+    duration: float = 1.0,
+    layout: ActuatorLayout | None = None,
+    settings: SimulationSettings | None = None,
+) -> EnergyReport:
+    """Release the undamped output from rest, displaced from equilibrium, with the carriers held.
+
+    Args:
+        design: Branch design.
+        carriers: Held carrier angles (u1, u2), rad.
+        output_offset: Initial output angle relative to (u1 + u2) / 2, rad.
+        duration: Simulated time, s.
+        layout: Actuator file choices.
+        settings: Integration settings.
+    """
+    actuator = actuator_model(design, layout, damping=0.0)
+    u1, u2 = (float(c) for c in carriers)
+    q0 = actuator.closed_configuration(u1, u2, 0.5 * (u1 + u2) + float(output_offset))
+    v0 = np.zeros(actuator.system.model.nv)
+    result = simulate(
+        actuator.system,
+        q0,
+        v0,
+        duration,
+        prescribed={CARRIER_JOINTS[0]: Constant(u1), CARRIER_JOINTS[1]: Constant(u2)},
+        settings=settings,
+    )
+    energy = np.array([actuator.system.total_energy(q, v) for q, v in zip(result.q, result.v)])
+    e0 = float(energy[0])
+    if not e0 > 0:
+        raise ConfigError(
+            "energy_check: the initial energy is zero; give a non-zero output_offset",
+            key="output_offset",
+            value=output_offset,
+        )
+    return EnergyReport(
+        time=result.time,
+        energy=energy,
+        initial_energy=e0,
+        max_drift=float(np.max(np.abs(energy - e0))),
+        max_relative_drift=float(np.max(np.abs(energy - e0)) / e0),
+        max_loop_gap=float(np.max(result.loop_gap)),
+        time_step=result.time_step,
+    )
+
+
+@dataclass(frozen=True)
+class ConvergenceReport:
+    """Step-halving check of one condition.
+
+    Attributes:
+        name: Condition name.
+        time_step: The coarser step, s.
+        max_difference: max |q_h(t) - q_{h/2}(t)| over the common recorded times, rad.
+    """
+
+    name: str
+    time_step: float
+    max_difference: float
+
+
+def step_halving(
+    actuator: ActuatorModel, condition: Condition, settings: SimulationSettings | None = None
+) -> ConvergenceReport:
+    """Run ``condition`` at the step of ``settings`` and at half of it; compare the output angles."""
+    settings = SimulationSettings() if settings is None else settings
+    half = SimulationSettings(
+        time_step=settings.time_step / 2,
+        record_interval=settings.record_interval,
+        position_tolerance=settings.position_tolerance,
+        max_projection_iterations=settings.max_projection_iterations,
+    )
+    qi = actuator.loop_model.q_index(OUTPUT_JOINT)
+    coarse = run_condition(actuator, condition, settings)
+    fine = run_condition(actuator, condition, half)
+    common = np.intersect1d(np.round(coarse.time, 12), np.round(fine.time, 12))
+    a = coarse.q[np.isin(np.round(coarse.time, 12), common), qi]
+    b = fine.q[np.isin(np.round(fine.time, 12), common), qi]
+    return ConvergenceReport(condition.name, settings.time_step, float(np.max(np.abs(a - b))))
+
+
+@dataclass(frozen=True)
+class ValidationReport:
+    """Everything the multibody validation of one design found.
+
+    Attributes:
+        design: The design.
+        layout: The actuator file choices (output disc, Oldham parts, damping).
+        settings: Integration settings of the Pinocchio runs.
+        conditions: One report per input condition.
+        sweep: The quasi-static branch sweep (None if skipped).
+        energy: The energy check (None if skipped).
+        convergence: Step-halving checks (empty if skipped).
+    """
+
+    design: Design
+    layout: ActuatorLayout
+    settings: SimulationSettings
+    conditions: tuple
+    sweep: SweepReport | None = None
+    energy: EnergyReport | None = None
+    convergence: tuple = ()
+
+    def condition(self, name: str) -> ConditionReport:
+        """The report of a condition by name."""
+        for report in self.conditions:
+            if report.name == name:
+                return report
+        raise KeyError(f"no condition '{name}'; have {[r.name for r in self.conditions]}")
+
+    def to_dict(self, series: bool = True) -> dict:
+        """JSON-ready results (time series included when ``series``)."""
+        return {
+            "design": self.design.to_dict(),
+            "layout": {k: getattr(self.layout, k) for k in self.layout.__dataclass_fields__},
+            "settings": {k: getattr(self.settings, k) for k in self.settings.__dataclass_fields__},
+            "gravity": [0.0, 0.0, 0.0],
+            "conditions": {
+                r.name: (r.to_dict() if series else {"summary": r.summary(), "condition": r.condition})
+                for r in self.conditions
+            },
+            "sweep": None
+            if self.sweep is None
+            else (self.sweep.to_dict() if series else {"summary": self.sweep.summary()}),
+            "energy": None if self.energy is None else self.energy.summary(),
+            "convergence": {
+                c.name: {"time_step_s": c.time_step, "max_difference_rad": c.max_difference} for c in self.convergence
+            },
+        }
+
+
+def validate_design(
+    design: Design,
+    conditions=None,
+    *,
+    layout: ActuatorLayout | None = None,
+    settings: SimulationSettings | None = None,
+    sweep: bool = True,
+    energy: bool = True,
+    convergence: bool = False,
+    workspace: Workspace = PAPER_WORKSPACE,
+    target: Target = PAPER_TARGET,
+    progress=None,
+) -> ValidationReport:
+    """Run the conditions (default: the paper's three), the sweep, the energy check and optionally step halving.
+
+    Args:
+        design: Branch design.
+        conditions: Input conditions (default :func:`cfb_pin.model.conditions.default_conditions`).
+        layout: Actuator file choices.
+        settings: Integration settings.
+        sweep: Run the quasi-static sweep over ``workspace``.
+        energy: Run the energy check.
+        convergence: Re-run every condition at half the step and compare.
+        workspace: Flexion samples of the sweep.
+        target: Target torque the sweep's RMSE refers to.
+        progress: Optional callable receiving one-line progress messages.
+    """
+    say = progress or (lambda message: None)
+    layout = ActuatorLayout() if layout is None else layout
+    settings = SimulationSettings() if settings is None else settings
+    conditions = default_conditions() if conditions is None else tuple(conditions)
+    actuator = actuator_model(design, layout)
+    reports = []
+    for condition in conditions:
+        say(f"condition '{condition.name}' ({condition.duration:g} s at a {settings.time_step:g} s step)")
+        reports.append(simulate_condition(actuator, condition, settings))
+    checks = []
+    if convergence:
+        for condition in conditions:
+            say(f"step halving of '{condition.name}'")
+            checks.append(step_halving(actuator, condition, settings))
+    sweep_report = None
+    if sweep:
+        say(f"quasi-static sweep ({workspace.samples} flexions)")
+        sweep_report = quasi_static_sweep(design, workspace, target)
+    energy_report = None
+    if energy:
+        say("energy check (no damping, carriers held)")
+        energy_report = energy_check(design, layout=layout, settings=settings)
+    return ValidationReport(
+        design=design,
+        layout=layout,
+        settings=settings,
+        conditions=tuple(reports),
+        sweep=sweep_report,
+        energy=energy_report,
+        convergence=tuple(checks),
+    )
