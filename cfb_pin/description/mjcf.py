@@ -212,6 +212,7 @@ def actuator_mjcf(
     material: Material | None = None,
     options: MjcfOptions | None = None,
     name: str = "cfb_vsa",
+    free_length_offset: float = 0.0,
 ) -> str:
     """MJCF text of the antagonistic actuator (same bodies, inertias and zero configuration as the URDF).
 
@@ -221,13 +222,14 @@ def actuator_mjcf(
         material: Material (default aluminium).
         options: Time step, constraint softness, gravity and optional carrier servos (:class:`MjcfOptions`).
         name: The ``<mujoco model>`` name.
+        free_length_offset: delta, mm: each tendon's ``springlength`` is l0 + delta (MODEL.md s. 14).
 
     Raises:
         DesignError: The design cannot be installed.
     """
     layout = ActuatorLayout() if layout is None else layout
     options = MjcfOptions() if options is None else options
-    parts = actuator_parts(design, layout, material)
+    parts = actuator_parts(design, layout, material, free_length_offset=free_length_offset)
     root = ET.Element("mujoco", model=name)
     values = ", ".join(
         f"{n}={format_number(getattr(design, n))} {PARAMETER_UNITS[n]}".rstrip(" -") for n in PARAMETER_NAMES

@@ -176,7 +176,8 @@ class InstalledBranch:
     Attributes:
         design: The design.
         theta0, phi0, psi0: Angles of OP, PQ and EQ at installation, rad.
-        rest_length: l0 = |P0 - E|, mm.
+        rest_length: Spring free length l0 + delta, mm (the ``<spring rest_length>``; l0 when delta = 0).
+        installed_length: l0 = |P0 - E|, mm.
         inertias: SI inertia of each link in its own frame: ``ground`` (l4 bar), ``l2`` (l2 bar + gear),
             ``l1``, ``l3``.
         gear: (r_p, r_o, r_h), mm.
@@ -189,10 +190,16 @@ class InstalledBranch:
     rest_length: float
     inertias: dict = field(repr=False)
     gear: tuple[float, float, float]
+    installed_length: float = math.nan
 
 
-def installed_branch(design: Design, material: Material | None = None) -> InstalledBranch:
+def installed_branch(
+    design: Design, material: Material | None = None, *, free_length_offset: float = 0.0
+) -> InstalledBranch:
     """Installation angles and link inertias of a design (MODEL.md sections 3 and 6).
+
+    ``free_length_offset`` is delta = spring free length - installed length l0, mm (MODEL.md s. 14): an
+    as-built part whose spring is preloaded at installation.
 
     Raises:
         DesignError: The installation does not exist (no crossed circle intersection) or the gear hole
@@ -237,10 +244,26 @@ def installed_branch(design: Design, material: Material | None = None) -> Instal
         theta0=design.theta0,
         phi0=phi0,
         psi0=psi0,
-        rest_length=float(inst.spring_length),
+        rest_length=float(inst.spring_length) + _offset(free_length_offset),
         inertias=inertias,
         gear=(pitch, outer, hole),
+        installed_length=float(inst.spring_length),
     )
+
+
+def _offset(value) -> float:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float, np.integer, np.floating))
+        or not math.isfinite(value)
+    ):
+        raise DesignError(
+            f"free_length_offset must be a finite number of mm, got {value!r}",
+            parameter="free_length_offset",
+            value=value,
+            allowed="finite number of mm",
+        )
+    return float(value)
 
 
 @dataclass(frozen=True)
@@ -485,18 +508,21 @@ def _to_text(robot) -> str:
     return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
 
 
-def branch_urdf(design: Design, *, material: Material | None = None, name: str = "cfb_cte") -> str:
+def branch_urdf(
+    design: Design, *, material: Material | None = None, name: str = "cfb_cte", free_length_offset: float = 0.0
+) -> str:
     """URDF text of one CFB-CTE branch (ground link fixed, loop closed at Q), SI units.
 
     Args:
         design: The branch design (mm, rad, N/mm).
         material: Link and gear material (default aluminium).
         name: The ``<robot name>``.
+        free_length_offset: delta, mm: the spring's ``rest_length`` is l0 + delta (MODEL.md s. 14).
 
     Raises:
         DesignError: The design cannot be installed.
     """
-    branch = installed_branch(design, material)
+    branch = installed_branch(design, material, free_length_offset=free_length_offset)
     robot = ET.Element("robot", name=name)
     _header_comment(robot, design, "One CFB-CTE branch")
     _materials(robot, ("ground", "l2", "l1", "l3", "gear"))
@@ -532,12 +558,19 @@ class ActuatorParts:
 
 
 def actuator_parts(
-    design: Design, layout: ActuatorLayout | None = None, material: Material | None = None
+    design: Design,
+    layout: ActuatorLayout | None = None,
+    material: Material | None = None,
+    *,
+    free_length_offset: float = 0.0,
 ) -> ActuatorParts:
-    """The actuator's extra bodies (output disc, Oldham parts) and placements, from ``layout`` (MODEL.md s. 10)."""
+    """The actuator's extra bodies (output disc, Oldham parts) and placements, from ``layout`` (MODEL.md s. 10).
+
+    ``free_length_offset`` (delta, mm) sets both springs' free length to l0 + delta (MODEL.md s. 14).
+    """
     layout = ActuatorLayout() if layout is None else layout
     material = Material() if material is None else material
-    branch = installed_branch(design, material)
+    branch = installed_branch(design, material, free_length_offset=free_length_offset)
     sizes = layout.resolved(design)
     m = mm_to_m
     rho_si = g_to_kg(material.density) / mm_to_m(1.0) ** 3  # kg/m^3
@@ -563,7 +596,12 @@ def actuator_parts(
 
 
 def actuator_urdf(
-    design: Design, *, layout: ActuatorLayout | None = None, material: Material | None = None, name: str = "cfb_vsa"
+    design: Design,
+    *,
+    layout: ActuatorLayout | None = None,
+    material: Material | None = None,
+    name: str = "cfb_vsa",
+    free_length_offset: float = 0.0,
 ) -> str:
     """URDF text of the antagonistic actuator: two mirrored branches on carriers, output, Oldham couplings.
 
@@ -572,12 +610,13 @@ def actuator_urdf(
         layout: Output disc, Oldham parts, branch planes and output damping (:class:`ActuatorLayout`).
         material: Material of links, gear, output disc and Oldham parts (default aluminium).
         name: The ``<robot name>``.
+        free_length_offset: delta, mm: each spring's ``rest_length`` is l0 + delta (MODEL.md s. 14).
 
     Raises:
         DesignError: The design cannot be installed.
     """
     layout = ActuatorLayout() if layout is None else layout
-    parts = actuator_parts(design, layout, material)
+    parts = actuator_parts(design, layout, material, free_length_offset=free_length_offset)
     robot = ET.Element("robot", name=name)
     _header_comment(robot, design, "Antagonistic CFB-CTE actuator")
     _materials(robot, ("ground", "l2", "l1", "l3", "gear", "output", "oldham"))

@@ -71,13 +71,16 @@ class BranchCurve:
 
 
 @functools.lru_cache(maxsize=32)
-def branch_curve(design: Design) -> BranchCurve:
-    """The numeric branch torque curve of ``design`` (cached per design)."""
+def branch_curve(design: Design, free_length_offset: float = 0.0) -> BranchCurve:
+    """The numeric branch torque curve of ``design`` (cached per design and offset).
+
+    ``free_length_offset`` is delta = spring free length - installed length l0, mm (MODEL.md s. 14).
+    """
     if not isinstance(design, Design):
         raise ConfigError(f"branch_curve takes a Design, got {type(design).__name__}", key="design", value=design)
     s = ca.SX.sym("flexion")
     x = ca.DM(design.to_array())
-    install = installation(x)
+    install = installation(x, float(free_length_offset))
     function = ca.Function(
         "branch_curve",
         [s],

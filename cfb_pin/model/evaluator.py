@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ..errors import DesignError
 from ._codegen import compile_function
 from .design import N_PARAMETERS, Design, validate_design_array
 from .objective import CONSTRAINT_NAMES, METRIC_NAMES, SAMPLE_OUTPUTS, design_metrics
@@ -22,7 +23,7 @@ __all__ = ["Evaluation", "BatchResult", "BatchEvaluator", "design_function", "ev
 
 @functools.cache
 def design_function(workspace: Workspace, with_samples: bool = False) -> ca.Function:
-    """The design-level CasADi function of (x[11], weights[3], params) on ``workspace``.
+    """The design-level CasADi function of (x[11], weights[3], params, free_length_offset) on ``workspace``.
 
     Outputs ``metrics`` (METRIC_NAMES) and ``margins`` (CONSTRAINT_NAMES), plus the per-sample matrix
     (SAMPLE_OUTPUTS x N) when ``with_samples``. The lean version (no samples) has its common
@@ -31,7 +32,10 @@ def design_function(workspace: Workspace, with_samples: bool = False) -> ca.Func
     x = ca.SX.sym("x", N_PARAMETERS)
     weights = ca.SX.sym("weights", 3)
     params = ca.SX.sym("params", len(PROBLEM_PARAMETER_NAMES))
-    metrics, margins, per_sample = design_metrics(x, weights, params, workspace.flexions(), full=with_samples)
+    offset = ca.SX.sym("free_length_offset")
+    metrics, margins, per_sample = design_metrics(
+        x, weights, params, workspace.flexions(), full=with_samples, free_length_offset=offset
+    )
     outputs, names = [metrics, margins], ["metrics", "margins"]
     if with_samples:
         outputs.append(per_sample)
@@ -40,7 +44,13 @@ def design_function(workspace: Workspace, with_samples: bool = False) -> ca.Func
         outputs = list(ca.cse(outputs))
     tag = hashlib.sha1(repr(workspace).encode()).hexdigest()[:8]
     suffix = "_full" if with_samples else ""
-    return ca.Function(f"cfb_design_{tag}{suffix}", [x, weights, params], outputs, ["x", "weights", "params"], names)
+    return ca.Function(
+        f"cfb_design_{tag}{suffix}",
+        [x, weights, params, offset],
+        outputs,
+        ["x", "weights", "params", "free_length_offset"],
+        names,
+    )
 
 
 @dataclass(frozen=True)
@@ -95,16 +105,20 @@ class Evaluation:
         }
 
 
-def evaluate(design, problem: Problem | None = None) -> Evaluation:
+def evaluate(design, problem: Problem | None = None, *, free_length_offset: float = 0.0) -> Evaluation:
     """Evaluate one design (Design or array of 11) on ``problem`` (default: the paper problem).
 
-    Uses CasADi's virtual machine on the same graph as the batch evaluator.
+    ``free_length_offset`` is delta = spring free length - installed length l0, mm (MODEL.md s. 14;
+    0: free at installation). Uses CasADi's virtual machine on the same graph as the batch evaluator.
     """
+    offset = _offsets(free_length_offset, 1)
     problem = Problem() if problem is None else problem
     if not isinstance(design, Design):
         design = Design.from_array(design)
     function = design_function(problem.workspace, with_samples=True)
-    metrics, margins, per_sample = function(design.to_array(), problem.weights.as_tuple(), problem.parameters())
+    metrics, margins, per_sample = function(
+        design.to_array(), problem.weights.as_tuple(), problem.parameters(), float(offset[0])
+    )
     metrics = np.asarray(metrics).ravel()
     margins = np.asarray(margins).ravel()
     per_sample = np.asarray(per_sample)
@@ -146,6 +160,38 @@ class BatchResult:
         return self.metrics.shape[0]
 
 
+def _offsets(values, n: int) -> np.ndarray:
+    """Free-length offsets for the batch driver: shape (1,) shared by all rows or (n, 1), float64, mm."""
+    if values is None:
+        return np.zeros(1)
+    try:
+        array = np.asarray(values, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise DesignError(
+            f"free_length_offset must be numbers (mm): {exc}", parameter="free_length_offset", value=values
+        ) from exc
+    if array.ndim == 0:
+        array = array.reshape(1)
+    elif array.shape == (n,):
+        array = np.ascontiguousarray(array.reshape(n, 1))
+    else:
+        raise DesignError(
+            f"free_length_offset must be one number or one per row ({n}), got shape {array.shape}",
+            parameter="free_length_offset",
+            value=array.shape,
+            allowed=f"a number or shape ({n},)",
+        )
+    bad = ~np.isfinite(array.ravel())
+    if bad.any():
+        raise DesignError(
+            f"free_length_offset must be finite, got {array.ravel()[bad][0]}",
+            parameter="free_length_offset",
+            value=float(array.ravel()[bad][0]),
+            allowed="finite number of mm",
+        )
+    return array
+
+
 class BatchEvaluator:
     """Evaluates (n, 11) populations with one compiled CasADi function applied to every row.
 
@@ -175,49 +221,57 @@ class BatchEvaluator:
         """True when the compiled C code is used (False: CasADi's virtual machine)."""
         return self._compiled is not None
 
-    def _run_compiled(self, rows, weights, metrics, margins):
+    def _run_compiled(self, rows, weights, offsets, metrics, margins):
         n = rows.shape[0]
         if self._pool is None or n < 2 * self.threads:
-            self._compiled.batch([rows, weights, self._params], [metrics, margins])
+            self._compiled.batch([rows, weights, self._params, offsets], [metrics, margins])
             return
         edges = np.linspace(0, n, self.threads + 1).astype(int)
         blocks = [
-            ([rows[a:b], weights, self._params], [metrics[a:b], margins[a:b]]) for a, b in zip(edges[:-1], edges[1:])
+            (
+                [rows[a:b], weights, self._params, offsets if offsets.ndim == 1 else offsets[a:b]],
+                [metrics[a:b], margins[a:b]],
+            )
+            for a, b in zip(edges[:-1], edges[1:])
         ]
         jobs = [self._pool.submit(self._compiled.batch, *block) for block in blocks[1:]]
         self._compiled.batch(*blocks[0])  # the calling thread takes the first block
         for job in jobs:
             job.result()
 
-    def _run_vm(self, rows, weights):
+    def _run_vm(self, rows, weights, offsets):
         n = rows.shape[0]
         if n not in self._maps:
             parallel = self.threads > 1 and n > 1
             self._maps[n] = (
                 self.function.map(n, "thread", min(self.threads, n)) if parallel else self.function.map(n, "serial")
             )
-        metrics, margins = self._maps[n](rows.T, weights, self._params)
+        offsets = np.broadcast_to(offsets.ravel(), (n,)).reshape(1, n)
+        metrics, margins = self._maps[n](rows.T, weights, self._params, offsets)
         return np.asarray(metrics).T.copy(), np.asarray(margins).T.copy()
 
-    def evaluate(self, population, weights=None, *, check_bounds: bool = True) -> BatchResult:
+    def evaluate(self, population, weights=None, *, free_length_offsets=None, check_bounds: bool = True) -> BatchResult:
         """Evaluate a population.
 
         Args:
             population: (n, 11) or (11,) designs, units of the design vector.
             weights: Optional (w_T, w_I, w_M) overriding the problem's weights.
+            free_length_offsets: delta per row (n,) or one number for all, mm: spring free length minus
+                installed length l0 (MODEL.md s. 14); default 0 (free at installation).
             check_bounds: Reject rows outside the problem's bounds with a DesignError.
         """
         rows = validate_design_array(population, self.problem.bounds if check_bounds else None)
         rows = np.ascontiguousarray(np.atleast_2d(rows), dtype=float)
         w = self._weights if weights is None else np.ascontiguousarray(weights, dtype=float)
         n = rows.shape[0]
+        offsets = _offsets(free_length_offsets, n)
         if n == 0:
             return BatchResult(np.zeros((0, len(METRIC_NAMES))), np.zeros((0, len(CONSTRAINT_NAMES))))
         if self._compiled is None:
-            return BatchResult(*self._run_vm(rows, w))
+            return BatchResult(*self._run_vm(rows, w, offsets))
         metrics = np.empty((n, len(METRIC_NAMES)))
         margins = np.empty((n, len(CONSTRAINT_NAMES)))
-        self._run_compiled(rows, w, metrics, margins)
+        self._run_compiled(rows, w, offsets, metrics, margins)
         return BatchResult(metrics, margins)
 
     def close(self) -> None:

@@ -130,7 +130,9 @@ class Installation:
         discriminant: Normalised discriminant of the Q0 circle intersection (> 0 where it exists).
         crossing_margin: <= 0 when the chosen Q0 gives a crossed assembly.
         branch_side: +1/-1, the side of the flexion circle intersection that continues installation.
-        spring_length: l0 = |P0 - E|, mm (the spring is free at installation).
+        spring_length: Installed spring length l0 = |P0 - E|, mm (None when rebuilt from a vector).
+        free_length: Spring free length l0 + delta, mm, with the free-length offset delta (MODEL.md s. 14;
+            delta = 0: the spring is free at installation).
     """
 
     P0: object
@@ -141,15 +143,21 @@ class Installation:
     crossing_margin: object
     branch_side: object
     spring_length: object
+    free_length: object
 
     def vector(self):
-        """(u0x, u0y, branch_side, phi0, l0): what :func:`pose` and the spring need, as a 5-vector."""
+        """(u0x, u0y, branch_side, phi0, l0 + delta): what :func:`pose` and the spring need, as a 5-vector."""
         u0 = self.coupler_direction
-        return ca.vertcat(u0[0], u0[1], self.branch_side, self.phi0, self.spring_length)
+        return ca.vertcat(u0[0], u0[1], self.branch_side, self.phi0, self.free_length)
 
 
-def installation(x) -> Installation:
-    """Installed pose: P0 = l2 u(theta0), Q0 the crossed circle(P0, l1) / circle(E, l3) intersection."""
+def installation(x, free_length_offset=0.0) -> Installation:
+    """Installed pose: P0 = l2 u(theta0), Q0 the crossed circle(P0, l1) / circle(E, l3) intersection.
+
+    Args:
+        x: Design vector (11), units of the design vector.
+        free_length_offset: delta = spring free length - installed length l0, mm (number or CasADi scalar).
+    """
     p = unpack(x)
     E = _vec(p.l4, 0)
     P0 = p.l2 * _vec(ca.cos(p.theta0), ca.sin(p.theta0))
@@ -167,6 +175,7 @@ def installation(x) -> Installation:
     C0 = E - (Q0 - P0)
     side = ca.sign(cross2(C0, P0))
     side = ca.if_else(side == 0, 1, side)
+    rest = safe_norm(P0 - E)
     return Installation(
         P0=P0,
         Q0=Q0,
@@ -175,7 +184,8 @@ def installation(x) -> Installation:
         discriminant=disc,
         crossing_margin=crossing,
         branch_side=side,
-        spring_length=safe_norm(P0 - E),
+        spring_length=rest,
+        free_length=rest + free_length_offset,
     )
 
 
@@ -183,7 +193,7 @@ def installation_from_vector(vector) -> Installation:
     """Rebuild the part of an :class:`Installation` that :func:`pose` needs from :meth:`Installation.vector`.
 
     Lets a per-sample function take the installation as an input instead of recomputing it per sample.
-    Fields not carried by the vector (P0, Q0, discriminant, crossing margin) are None.
+    Fields not carried by the vector (P0, Q0, discriminant, crossing margin, installed length) are None.
     """
     return Installation(
         P0=None,
@@ -193,7 +203,8 @@ def installation_from_vector(vector) -> Installation:
         discriminant=None,
         crossing_margin=None,
         branch_side=vector[2],
-        spring_length=vector[4],
+        spring_length=None,
+        free_length=vector[4],
     )
 
 

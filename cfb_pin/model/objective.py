@@ -161,7 +161,7 @@ def sample_function(full: bool = True) -> ca.Function:
     )
 
 
-def design_metrics(x, weights, params, flexions, full: bool = False):
+def design_metrics(x, weights, params, flexions, full: bool = False, free_length_offset=0.0):
     """Design-level metrics as SX expressions (the per-sample function is inlined at each sample).
 
     Args:
@@ -170,6 +170,8 @@ def design_metrics(x, weights, params, flexions, full: bool = False):
         params: Problem parameters (SX, order of PROBLEM_PARAMETER_NAMES).
         flexions: The workspace samples, rad (numbers, fixed at graph construction).
         full: Compute every row of SAMPLE_OUTPUTS (else only LEAN_SAMPLE_OUTPUTS).
+        free_length_offset: delta = spring free length - installed length l0, mm (SX scalar or number;
+            0: free at installation, MODEL.md s. 14). The ``l0`` metric and margin stay the installed length.
 
     Returns:
         (metrics, margins, per_sample): MX column of METRIC_NAMES, MX column of CONSTRAINT_NAMES,
@@ -177,7 +179,7 @@ def design_metrics(x, weights, params, flexions, full: bool = False):
     """
     sample_fn = sample_function(full)
     names = SAMPLE_OUTPUTS if full else LEAN_SAMPLE_OUTPUTS
-    install = installation(x)
+    install = installation(x, free_length_offset)
     flexions = ca.DM(np.asarray(flexions, dtype=float)).T
     samples = flexions.shape[1]
     per_sample = sample_fn.map(samples)(flexions, x, install.vector(), params)

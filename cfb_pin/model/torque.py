@@ -1,6 +1,8 @@
 """Spring, potential, branch torque and stiffness of one branch, by automatic differentiation (MODEL.md s. 4).
 
-The spring runs from A = E (ground) to B = P and is free at installation. The branch torque
+The spring runs from A = E (ground) to B = P; its free length is l0 + delta, where l0 is the installed
+length and delta the free-length offset carried by the :class:`Installation` (0 unless an as-built
+part is modelled, MODEL.md s. 14: the spring is then free at installation). The branch torque
 tau_B = dU/d(dtheta) is the torque that holds the unit at flexion dtheta; K_B = d tau_B / d(dtheta).
 """
 
@@ -35,10 +37,10 @@ class SpringState:
 
     Attributes:
         length: l_s = |P - E|, mm.
-        rest_length: l0, mm.
-        elongation: l_s - l0, mm.
-        force: F_s = k (l_s - l0), N (positive in tension).
-        potential: U = k (l_s - l0)^2 / 2, N mm.
+        rest_length: Free length l0 + delta, mm (l0 when the spring is free at installation, delta = 0).
+        elongation: l_s - (l0 + delta), mm.
+        force: F_s = k (l_s - (l0 + delta)), N (positive in tension).
+        potential: U = k (l_s - (l0 + delta))^2 / 2, N mm.
     """
 
     length: object
@@ -54,7 +56,7 @@ def spring_state(flexion, x, install: Installation | None = None) -> SpringState
     install = installation(x) if install is None else install
     P = pose(flexion, x, install).P
     length = safe_norm(P - ca.vertcat(p.l4, 0))
-    rest = installed_spring_length(x, install)
+    rest = install.free_length
     elongation = length - rest
     return SpringState(
         length=length,

@@ -380,9 +380,12 @@ class BranchModel:
         return rows[0] - rows[1]
 
 
-def branch_model(design: Design) -> BranchModel:
-    """The branch system of ``design`` from :func:`cfb_pin.description.urdf.branch_urdf`."""
-    loop_model = load_model(branch_urdf(design))
+def branch_model(design: Design, free_length_offset: float = 0.0) -> BranchModel:
+    """The branch system of ``design`` from :func:`cfb_pin.description.urdf.branch_urdf`.
+
+    ``free_length_offset`` (delta, mm) makes the file's spring rest length l0 + delta (MODEL.md s. 14).
+    """
+    loop_model = load_model(branch_urdf(design, free_length_offset=free_length_offset))
     return BranchModel(
         design, loop_model, ConstrainedSystem(loop_model.model, loop_model.constraint_models, _springs(loop_model))
     )
@@ -439,15 +442,21 @@ class SweepReport:
 
 
 def quasi_static_sweep(
-    design: Design, workspace: Workspace = PAPER_WORKSPACE, target: Target = PAPER_TARGET
+    design: Design,
+    workspace: Workspace = PAPER_WORKSPACE,
+    target: Target = PAPER_TARGET,
+    *,
+    free_length_offset: float = 0.0,
 ) -> SweepReport:
     """Holding torque of the branch over the workspace from constrained statics of the multibody model.
 
     At each flexion the closure is solved (:func:`cfb_pin.multibody.loader.solve_branch`), the spring
     force acts on its two frames, and the torque on the flexion coordinate that balances it follows from
     dU/dq = J^T lam + tau d(flexion)/dq with the constraint Jacobian J (no closed-form formula).
+    ``free_length_offset`` (delta, mm) sweeps an as-built part whose spring is preloaded (MODEL.md s. 14):
+    the file's rest length and the analytic reference both use l0 + delta.
     """
-    branch = branch_model(design)
+    branch = branch_model(design, free_length_offset)
     flexions = workspace.flexions()
     torque, null_torque, gaps = [], [], []
     seed = None
@@ -459,7 +468,7 @@ def quasi_static_sweep(
         null_torque.append(nm_to_nmm(statics.null_space_force))
         gaps.append(branch.system.loop_gaps(solution.q)[0])
     torque, null_torque = np.array(torque), np.array(null_torque)
-    analytic = branch_curve(design).torque(flexions)
+    analytic = branch_curve(design, float(free_length_offset)).torque(flexions)
     target_torque = target.torque(flexions)
     return SweepReport(
         flexion=flexions,
