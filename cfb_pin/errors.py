@@ -8,6 +8,8 @@ __all__ = [
     "ConfigError",
     "UrdfError",
     "OptionalDependencyError",
+    "FolderError",
+    "FolderLockedError",
 ]
 
 
@@ -37,12 +39,14 @@ class ConfigError(CfbPinError, ValueError):
     Attributes:
         key: The configuration key at fault.
         value: The value that was given.
+        allowed: Human-readable description of the allowed values, if known.
     """
 
-    def __init__(self, message: str, key: str | None = None, value=None):
+    def __init__(self, message: str, key: str | None = None, value=None, allowed: str | None = None):
         super().__init__(message)
         self.key = key
         self.value = value
+        self.allowed = allowed
 
 
 class UrdfError(CfbPinError, ValueError):
@@ -66,3 +70,36 @@ class OptionalDependencyError(CfbPinError, ImportError):
         )
         self.package = package
         self.extra = extra
+
+
+class FolderError(CfbPinError):
+    """An output folder cannot be used: it is a file, not writable, or its files are not one consistent set.
+
+    Attributes:
+        folder: The folder at fault.
+    """
+
+    def __init__(self, message: str, folder=None):
+        super().__init__(message)
+        self.folder = folder
+
+
+class FolderLockedError(FolderError):
+    """Another live process is writing the folder.
+
+    Attributes:
+        folder: The folder.
+        owner: What its lock file says about the writer (pid, start_time, host, command, started).
+    """
+
+    def __init__(self, folder, owner: dict):
+        who = (
+            f"pid {owner.get('pid', '?')} on {owner.get('host', '?')} ({owner.get('command', '?')}"
+            f"{', started ' + owner['started'] if owner.get('started') else ''})"
+        )
+        super().__init__(
+            f"{folder} is being written by another process, {who}: wait for it to finish or choose another "
+            f"output folder",
+            folder=folder,
+        )
+        self.owner = dict(owner)

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._checks import POSITIVE, Interval
 from ..errors import DesignError
 
 __all__ = [
@@ -17,6 +18,8 @@ __all__ = [
     "CORE_PARAMETER_NAMES",
     "STRUCTURE_PARAMETER_NAMES",
     "N_PARAMETERS",
+    "PARAMETER_DOMAINS",
+    "DOMAIN_REASONS",
     "Bounds",
     "DEFAULT_BOUNDS",
     "Design",
@@ -24,6 +27,7 @@ __all__ = [
     "PRESETS",
     "get_preset",
     "validate_design_array",
+    "domain_text",
 ]
 
 PARAMETER_NAMES: tuple[str, ...] = (
@@ -65,6 +69,30 @@ PARAMETER_DESCRIPTIONS: dict[str, str] = {
     "alpha_o": "gear outer radius / pitch radius",
     "rho_h": "lightening-hole radius / pitch radius",
 }
+#: Physical domain of each parameter: outside it the formulas describe no real part (negative lengths or
+#: masses, a spring pushing the wrong way, a gear hole wider than the gear). Bounds must lie inside it.
+PARAMETER_DOMAINS: dict[str, Interval] = {
+    "l1": POSITIVE,
+    "l2": POSITIVE,
+    "l3": POSITIVE,
+    "l4": POSITIVE,
+    "theta0": Interval(0.0, math.pi, low_open=True, high_open=True),
+    "k": POSITIVE,
+    "b": POSITIVE,
+    "t": POSITIVE,
+    "t_g": POSITIVE,
+    "alpha_o": Interval(1.0, None),
+    "rho_h": Interval(0.0, 1.0, high_open=True),
+}
+#: Why each domain is what it is (said in the error).
+DOMAIN_REASONS: dict[str, str] = {
+    **dict.fromkeys(("l1", "l2", "l3", "l4"), "a link length is positive"),
+    "theta0": "l2 leaves O above the ground link; a mirrored branch is the actuator layout's business",
+    "k": "a spring's stiffness is positive",
+    **dict.fromkeys(("b", "t", "t_g"), "a width or thickness is positive"),
+    "alpha_o": "a gear's outer radius is at least its pitch radius",
+    "rho_h": "the lightening hole lies inside the gear's pitch circle",
+}
 CORE_PARAMETER_NAMES: tuple[str, ...] = PARAMETER_NAMES[:6]
 STRUCTURE_PARAMETER_NAMES: tuple[str, ...] = PARAMETER_NAMES[6:]
 N_PARAMETERS = len(PARAMETER_NAMES)
@@ -102,6 +130,16 @@ class Bounds:
                     )
         object.__setattr__(self, "lower", tuple(float(v) for v in self.lower))
         object.__setattr__(self, "upper", tuple(float(v) for v in self.upper))
+        for label, values in (("lower", self.lower), ("upper", self.upper)):
+            for name, v in zip(PARAMETER_NAMES, values):
+                if not PARAMETER_DOMAINS[name].contains(v):
+                    raise DesignError(
+                        f"Bounds of '{name}': {label} {v:g} {PARAMETER_UNITS[name]} is outside the physical domain "
+                        f"{domain_text(name)}",
+                        parameter=name,
+                        value=v,
+                        allowed=PARAMETER_DOMAINS[name].describe(PARAMETER_UNITS[name]),
+                    )
         for name, lo, hi in zip(PARAMETER_NAMES, self.lower, self.upper):
             if lo > hi:
                 raise DesignError(
@@ -161,6 +199,26 @@ DEFAULT_BOUNDS = Bounds(
 )
 
 
+def domain_text(name: str) -> str:
+    """The physical domain of a parameter with its unit and reason, e.g. ``(0, inf) mm (a link length is ...)``."""
+    return f"{PARAMETER_DOMAINS[name].describe(PARAMETER_UNITS[name])} ({DOMAIN_REASONS[name]})"
+
+
+def _check_domains(rows: np.ndarray, where_rows: bool) -> None:
+    for c, name in enumerate(PARAMETER_NAMES):
+        inside = PARAMETER_DOMAINS[name].contains(rows[:, c])
+        if not inside.all():
+            r = int(np.argmin(inside))
+            where = f" (row {r})" if where_rows else ""
+            raise DesignError(
+                f"Design parameter '{name}'{where} = {rows[r, c]:g} {PARAMETER_UNITS[name]} is outside its physical "
+                f"domain {domain_text(name)}",
+                parameter=name,
+                value=rows[r, c],
+                allowed=PARAMETER_DOMAINS[name].describe(PARAMETER_UNITS[name]),
+            )
+
+
 def validate_design_array(values, bounds: Bounds | None = None, *, tolerance: float = 1e-12) -> np.ndarray:
     """Check a design array and return it as float64 of shape (11,) or (n, 11).
 
@@ -170,8 +228,9 @@ def validate_design_array(values, bounds: Bounds | None = None, *, tolerance: fl
         tolerance: Relative slack allowed at the bounds.
 
     Raises:
-        DesignError: Wrong shape, a NaN/inf entry, or a value outside the bounds; the message names the
-            parameter, its value and the allowed range.
+        DesignError: Wrong shape, a NaN/inf entry, a value outside its physical domain
+            (:data:`PARAMETER_DOMAINS`) or outside the bounds; the message names the parameter, its value
+            and the allowed range.
     """
     try:
         array = np.asarray(values, dtype=float)
@@ -196,6 +255,7 @@ def validate_design_array(values, bounds: Bounds | None = None, *, tolerance: fl
             value=rows[r, c],
             allowed="finite number",
         )
+    _check_domains(rows, array.ndim == 2)
     if bounds is not None:
         lo, hi = bounds.as_arrays()
         slack = tolerance * np.maximum(1.0, np.abs(hi - lo))

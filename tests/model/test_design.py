@@ -47,7 +47,18 @@ def test_default_bounds_are_model_section_2():
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=N_PARAMETERS, max_size=N_PARAMETERS))
+@given(
+    st.tuples(
+        *[
+            {
+                "theta0": st.floats(1e-6, 3.14159),
+                "alpha_o": st.floats(1.0, 1e6),
+                "rho_h": st.floats(0.0, 0.999),
+            }.get(name, st.floats(1e-9, 1e6))
+            for name in PARAMETER_NAMES
+        ]
+    )
+)
 def test_array_and_dict_round_trip(values):
     design = Design.from_array(values)
     assert Design.from_array(design.to_array()) == design
