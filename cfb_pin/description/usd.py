@@ -1,0 +1,272 @@
+"""USD (UsdPhysics, written with ``usd-core``) of the antagonistic actuator: ``vsa.usda``, the installed pose.
+
+Built from the URDF of :mod:`cfb_pin.description.urdf` (one source of every number) read by
+:mod:`cfb_pin.description.tree`. Stage: ``upAxis`` Z, ``metersPerUnit`` 1, ``kilogramsPerUnit`` 1 (SI), a
+``PhysicsScene`` without gravity (as the MJCF; every joint axis is vertical, so gravity would do no work).
+
+* Bodies. Links joined by fixed tree joints form one rigid body, named after its one link with an inertial
+  (URDF importers' "merge fixed joints"): ``/cfb_vsa/<link>`` is an Xform at the link's installed world pose
+  with ``PhysicsRigidBodyAPI`` and ``PhysicsMassAPI`` (mass kg, centerOfMass m, diagonalInertia kg m^2,
+  principalAxes; all 32-bit floats in the UsdPhysics schema). The massless links merged into it
+  (``carrier_i``, ``{p}spring_E``, ``{p}spring_P``) are child Xforms at their relative pose. The massless
+  root ``base`` is a static Xform (no rigid body) that the output and carrier joints attach to.
+  ``PhysicsArticulationRootAPI`` is on the default prim ``/cfb_vsa``.
+* Joints (``/cfb_vsa/joints``): one ``PhysicsRevoluteJoint`` / ``PhysicsPrismaticJoint`` per movable URDF
+  joint, ``localPos``/``localRot`` = the joint frame in each body frame, axis token = the URDF axis, limits
+  from the URDF (revolute limits in degrees, as UsdPhysics specifies). The output joint's viscous damping
+  is an angular ``PhysicsDriveAPI`` of type force with stiffness 0 and damping c * pi / 180 (UsdPhysics
+  angular drive damping is per degree).
+* Loop joints: ``{p}hinge_Q`` (``PhysicsRevoluteJoint``) and ``{p}oldham_weld`` (``PhysicsFixedJoint``) with
+  ``physics:excludeFromArticulation = true``, as Isaac Sim expects for closures of an articulation.
+* Springs: UsdPhysics has no linear spring between two points, so ``/cfb_vsa/springs/{p}spring`` is a
+  ``PhysicsDistanceJoint`` between the two spring frames with ``physics:jointEnabled = false`` (inert),
+  excluded from the articulation, carrying the documented attributes ``cfb_pin:stiffness`` (N/m) and
+  ``cfb_pin:restLength`` (m): a simulation script applies k (L - L0) along the line of the two points.
+* Visuals: the URDF's boxes and cylinders as ``UsdGeom.Cube`` (scaled) / ``UsdGeom.Cylinder`` with the
+  URDF colours; no collision shapes (the model has no contacts).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .._optional import require
+from ..errors import UrdfError
+from ..io.atomic import write_text_atomic
+from ..model.design import Design
+from ..model.mass_properties import Material
+from .tree import UrdfTree, matrix_quaternion, read_tree, transform
+from .urdf import ActuatorLayout, actuator_urdf
+
+__all__ = [
+    "USD_FILE",
+    "ROOT_PRIM",
+    "SPRING_ATTRIBUTES",
+    "BodyGroup",
+    "body_groups",
+    "usd_stage",
+    "actuator_usd",
+    "write_usd",
+]
+
+USD_FILE = "vsa.usda"
+ROOT_PRIM = "/cfb_vsa"
+#: Custom attributes of the spring prims: name -> unit.
+SPRING_ATTRIBUTES = {"cfb_pin:stiffness": "N/m", "cfb_pin:restLength": "m"}
+_AXES = {(1.0, 0.0, 0.0): "X", (0.0, 1.0, 0.0): "Y", (0.0, 0.0, 1.0): "Z"}
+
+
+@dataclass(frozen=True)
+class BodyGroup:
+    """Links welded by fixed tree joints: one rigid body (``body`` = its massive link) or the static root.
+
+    Attributes:
+        body: Name of the prim (the massive link, or the root link for a massless root).
+        rigid: True for a rigid body, False for the static root frame.
+        frames: Link name -> 4 x 4 pose of that link in the body frame (the body's own link included).
+    """
+
+    body: str
+    rigid: bool
+    frames: dict
+
+
+def body_groups(tree: UrdfTree) -> dict[str, BodyGroup]:
+    """Link name -> its :class:`BodyGroup` (see the module docstring).
+
+    Raises:
+        UrdfError: A welded group holds two links with inertials, or a movable massless group.
+    """
+    members = {link.name: {link.name} for link in tree.links}
+    for joint in tree.joints:
+        if joint.type == "fixed":
+            merged = members[joint.parent] | members[joint.child]
+            for name in merged:
+                members[name] = merged
+    poses, groups = tree.poses(), {}
+    order = [link.name for link in tree.links]
+    for first in order:
+        if first in groups:
+            continue
+        links = members[first]
+        massive = [n for n in order if n in links and tree.link(n).inertial is not None]
+        if len(massive) > 1:
+            raise UrdfError(
+                f"links {sorted(massive)} are welded together; one rigid body per inertial expected",
+                element="joint fixed",
+            )
+        if not massive and tree.root not in links:
+            raise UrdfError(f"links {sorted(links)} move but have no mass", element="link")
+        body = massive[0] if massive else tree.root
+        inverse = np.linalg.inv(poses[body])
+        group = BodyGroup(body, bool(massive), {n: inverse @ poses[n] for n in links})
+        groups.update(dict.fromkeys(links, group))
+    return groups
+
+
+def _pose_ops(prim_xform, pose, Gf):
+    prim_xform.AddTranslateOp().Set(Gf.Vec3d(*(float(v) for v in pose[:3, 3])))
+    w, x, y, z = matrix_quaternion(pose[:3, :3])
+    prim_xform.AddOrientOp(precision=require("pxr.UsdGeom").XformOp.PrecisionDouble).Set(Gf.Quatd(w, x, y, z))
+
+
+def _local(group: BodyGroup, link: str, frame, Gf):
+    pose = group.frames[link] @ frame
+    w, x, y, z = matrix_quaternion(pose[:3, :3])
+    return Gf.Vec3f(*(float(v) for v in pose[:3, 3])), Gf.Quatf(w, x, y, z)
+
+
+def _add_bodies(stage, tree, groups, pxr):
+    Gf, UsdGeom, UsdPhysics = pxr
+    poses = tree.poses()
+    bodies = {}
+    for link in tree.links:
+        bodies.setdefault(groups[link.name].body, groups[link.name])
+    for group in bodies.values():
+        path = f"{ROOT_PRIM}/{group.body}"
+        xform = UsdGeom.Xform.Define(stage, path)
+        _pose_ops(xform, poses[group.body], Gf)
+        if group.rigid:
+            UsdPhysics.RigidBodyAPI.Apply(xform.GetPrim())
+            inertial = tree.link(group.body).inertial
+            if any(abs(v) > 0 for v in inertial.inertia[3:]):
+                raise UrdfError(f"link '{group.body}': only diagonal inertias are written", element="inertia")
+            mass = UsdPhysics.MassAPI.Apply(xform.GetPrim())
+            mass.CreateMassAttr(float(inertial.mass))
+            mass.CreateCenterOfMassAttr(Gf.Vec3f(*inertial.centre))
+            mass.CreateDiagonalInertiaAttr(Gf.Vec3f(*inertial.diagonal))
+            w, x, y, z = matrix_quaternion(transform(rpy=inertial.rpy)[:3, :3])
+            mass.CreatePrincipalAxesAttr(Gf.Quatf(w, x, y, z))
+        for link in (n.name for n in tree.links if n.name in group.frames):
+            if link != group.body:
+                _pose_ops(UsdGeom.Xform.Define(stage, f"{path}/{link}"), group.frames[link], Gf)
+            for visual in tree.link(link).visuals:
+                _add_visual(
+                    stage,
+                    f"{path}/{visual.name}",
+                    group.frames[link] @ transform(visual.xyz, visual.rpy),
+                    visual,
+                    tree.materials.get(visual.material),
+                    pxr,
+                )
+
+
+def _add_visual(stage, path, pose, visual, rgba, pxr):
+    Gf, UsdGeom, _ = pxr
+    if visual.kind == "box":
+        shape = UsdGeom.Cube.Define(stage, path)
+        shape.CreateSizeAttr(1.0)
+        _pose_ops(shape, pose, Gf)
+        shape.AddScaleOp().Set(Gf.Vec3f(*visual.size))
+    else:
+        shape = UsdGeom.Cylinder.Define(stage, path)
+        shape.CreateRadiusAttr(visual.size[0])
+        shape.CreateHeightAttr(visual.size[1])
+        shape.CreateAxisAttr("Z")
+        _pose_ops(shape, pose, Gf)
+    if rgba is not None:
+        shape.CreateDisplayColorAttr([Gf.Vec3f(*rgba[:3])])
+
+
+def _bind(joint, groups, link0, frame0, link1, frame1, Gf):
+    for index, (link, frame) in enumerate(((link0, frame0), (link1, frame1))):
+        group = groups[link]
+        position, rotation = _local(group, link, frame, Gf)
+        (joint.CreateBody0Rel if index == 0 else joint.CreateBody1Rel)().SetTargets([f"{ROOT_PRIM}/{group.body}"])
+        (joint.CreateLocalPos0Attr if index == 0 else joint.CreateLocalPos1Attr)(position)
+        (joint.CreateLocalRot0Attr if index == 0 else joint.CreateLocalRot1Attr)(rotation)
+
+
+def _add_joints(stage, tree, groups, pxr):
+    Gf, _, UsdPhysics = pxr
+    for j in tree.joints:
+        if j.type == "fixed":
+            continue
+        axis = _AXES.get(tuple(float(v) for v in j.axis))
+        if axis is None:
+            raise UrdfError(f"joint '{j.name}': axis {j.axis} is not +x, +y or +z", element=f"joint {j.name}")
+        kind = UsdPhysics.PrismaticJoint if j.type == "prismatic" else UsdPhysics.RevoluteJoint
+        joint = kind.Define(stage, f"{ROOT_PRIM}/joints/{j.name}")
+        joint.CreateAxisAttr(axis)
+        _bind(joint, groups, j.parent, j.origin, j.child, np.eye(4), Gf)
+        if j.limit is not None:
+            scale = 1.0 if j.type == "prismatic" else 180.0 / math.pi
+            joint.CreateLowerLimitAttr(j.limit[0] * scale)
+            joint.CreateUpperLimitAttr(j.limit[1] * scale)
+        if j.damping > 0:
+            drive = UsdPhysics.DriveAPI.Apply(joint.GetPrim(), "linear" if j.type == "prismatic" else "angular")
+            drive.CreateTypeAttr("force")
+            drive.CreateStiffnessAttr(0.0)
+            drive.CreateDampingAttr(j.damping * (1.0 if j.type == "prismatic" else math.pi / 180.0))
+    for loop in tree.loop_joints:
+        kind = UsdPhysics.FixedJoint if loop.type == "fixed" else UsdPhysics.RevoluteJoint
+        joint = kind.Define(stage, f"{ROOT_PRIM}/joints/{loop.name}")
+        if loop.type != "fixed":
+            joint.CreateAxisAttr(_AXES[tuple(float(v) for v in loop.axis)])
+        joint.CreateExcludeFromArticulationAttr(True)
+        _bind(
+            joint, groups, loop.link1, transform(loop.xyz1, loop.rpy1), loop.link2, transform(loop.xyz2, loop.rpy2), Gf
+        )
+
+
+def _add_springs(stage, tree, groups, pxr):
+    Gf, _, UsdPhysics = pxr
+    Sdf = require("pxr.Sdf")
+    for spring in tree.springs:
+        joint = UsdPhysics.DistanceJoint.Define(stage, f"{ROOT_PRIM}/springs/{spring.name}")
+        _bind(joint, groups, spring.link1, np.eye(4), spring.link2, np.eye(4), Gf)
+        joint.CreateJointEnabledAttr(False)
+        joint.CreateExcludeFromArticulationAttr(True)
+        prim = joint.GetPrim()
+        prim.CreateAttribute("cfb_pin:stiffness", Sdf.ValueTypeNames.Double).Set(spring.stiffness)
+        prim.CreateAttribute("cfb_pin:restLength", Sdf.ValueTypeNames.Double).Set(spring.rest_length)
+        prim.SetDocumentation(
+            f"Linear spring k = {spring.stiffness} N/m, rest length {spring.rest_length} m between "
+            f"{spring.link1} and {spring.link2}; force k (L - L0) along their line (cfb_pin)."
+        )
+
+
+def usd_stage(urdf_text: str):
+    """An in-memory ``Usd.Stage`` of a cfb_pin URDF (see the module docstring).
+
+    Raises:
+        OptionalDependencyError: usd-core is not installed.
+        UrdfError: The URDF holds something this mapping does not cover.
+    """
+    Usd, UsdGeom, UsdPhysics, Gf = (require(f"pxr.{m}") for m in ("Usd", "UsdGeom", "UsdPhysics", "Gf"))
+    tree = read_tree(urdf_text)
+    groups = body_groups(tree)
+    stage = Usd.Stage.CreateInMemory()
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
+    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+    UsdPhysics.SetStageKilogramsPerUnit(stage, 1.0)
+    root = UsdGeom.Xform.Define(stage, ROOT_PRIM)
+    stage.SetDefaultPrim(root.GetPrim())
+    UsdPhysics.ArticulationRootAPI.Apply(root.GetPrim())
+    scene = UsdPhysics.Scene.Define(stage, "/physicsScene")
+    scene.CreateGravityMagnitudeAttr(0.0)
+    scene.CreateGravityDirectionAttr(Gf.Vec3f(0.0, 0.0, -1.0))
+    pxr = (Gf, UsdGeom, UsdPhysics)
+    _add_bodies(stage, tree, groups, pxr)
+    _add_joints(stage, tree, groups, pxr)
+    _add_springs(stage, tree, groups, pxr)
+    stage.GetRootLayer().documentation = f"{tree.name}: generated by cfb_pin.description.usd from the URDF. SI units."
+    return stage
+
+
+def actuator_usd(design: Design, *, layout: ActuatorLayout | None = None, material: Material | None = None) -> str:
+    """``vsa.usda`` text of the antagonistic actuator of ``design``."""
+    stage = usd_stage(actuator_urdf(design, layout=layout, material=material))  # keep the stage alive while exporting
+    return stage.GetRootLayer().ExportToString()
+
+
+def write_usd(
+    design: Design, folder: str | os.PathLike, *, layout: ActuatorLayout | None = None, material: Material | None = None
+) -> Path:
+    """Write ``vsa.usda`` into ``folder`` (atomically); return its path."""
+    return write_text_atomic(Path(folder) / USD_FILE, actuator_usd(design, layout=layout, material=material))

@@ -1,0 +1,377 @@
+"""Fourth engine: the actuator's URDF in PyBullet, loops closed by ``createConstraint``, springs applied as forces.
+
+PyBullet loads :mod:`cfb_pin.description.urdf`'s file as a fixed-base tree (it ignores ``<loop_joint>`` and
+``<spring>``). :func:`load_pybullet_model` then closes every revolute loop joint by a ``JOINT_POINT2POINT``
+constraint and every weld by a ``JOINT_FIXED`` constraint between the two loop frames, zeroes the mass of the
+URDF's massless links (PyBullet gives a link without ``<inertial>`` 1 kg and unit inertia), removes
+PyBullet's default link damping and joint motors, and reads the springs so that :func:`apply_springs` can push
+the two spring frames apart with k (L - L0) along their line every step. PyBullet's constraints are soft
+(solved iteratively with error reduction), so loop gaps stay small but not zero; they are reported.
+PyBullet is optional (``pip install 'cfb_pin[pybullet]'``).
+
+Carriers are prescribed as in the other engines: each step a velocity motor with a large force limit drives
+the carrier at u'(t + h) and after the step its position and velocity are reset to u(t + h), u'(t + h). The
+output damping (URDF ``<dynamics damping>``) and the load are applied as a joint torque each step. SI units.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import sys
+import tempfile
+import time as _time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .._optional import require
+from ..description.tree import matrix_quaternion, read_tree, transform
+from ..description.urdf import ActuatorLayout, actuator_urdf
+from ..errors import ConfigError, UrdfError
+from ..io.atomic import write_text_atomic
+from ..model.conditions import Condition
+from ..model.design import Design
+from ..units import nmm_to_nm
+from .response import EngineResponse
+
+__all__ = [
+    "DEFAULT_TIME_STEP",
+    "MAX_CONSTRAINT_FORCE",
+    "PybulletClosure",
+    "PybulletSpring",
+    "PybulletModel",
+    "load_pybullet_model",
+    "link_point",
+    "apply_springs",
+    "loop_gaps",
+    "simulate_condition_pybullet",
+]
+
+#: PyBullet step, s (final q within ~1e-5 rad of Pinocchio's for Table II at this step; 1e-3 s gives ~4e-4).
+DEFAULT_TIME_STEP = 2.5e-4
+#: Force limit of the loop constraints and carrier motors, N (or N m): large enough never to bind.
+MAX_CONSTRAINT_FORCE = 1e6
+_CARRIERS = ("carrier_1", "carrier_2")
+_OUTPUT = "output"
+
+
+@contextlib.contextmanager
+def _quiet():
+    """Silence the C-level stdout/stderr of PyBullet (build banner, "No inertial data" warnings) for a call."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    with open(os.devnull, "w") as null:
+        os.dup2(null.fileno(), 1)
+        os.dup2(null.fileno(), 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            for fd in saved:
+                os.close(fd)
+
+
+def _pybullet():
+    with _quiet():
+        return require("pybullet")
+
+
+@dataclass(frozen=True)
+class PybulletClosure:
+    """One loop constraint: PyBullet constraint id and the loop frames in the two URDF link frames (m)."""
+
+    name: str
+    kind: str
+    constraint: int
+    link1: int
+    frame1: np.ndarray
+    link2: int
+    frame2: np.ndarray
+
+
+@dataclass(frozen=True)
+class PybulletSpring:
+    """A spring between points of two links (URDF link frames, m); stiffness N/m, rest length m."""
+
+    name: str
+    link1: int
+    point1: np.ndarray
+    link2: int
+    point2: np.ndarray
+    stiffness: float
+    rest_length: float
+
+
+@dataclass(frozen=True)
+class PybulletModel:
+    """A URDF loaded into a PyBullet client with its loops closed.
+
+    Attributes:
+        client: Physics client id (``pybullet.DIRECT`` unless one was given).
+        body: Multibody id.
+        joints: Joint name -> joint index (= child link index).
+        links: Link name -> link index (-1 for the base).
+        closures: The loop constraints.
+        springs: The springs.
+        damping: Joint name -> viscous damping from the URDF, N m s/rad.
+        time_step: Step, s.
+    """
+
+    client: int
+    body: int
+    joints: dict
+    links: dict
+    closures: tuple[PybulletClosure, ...]
+    springs: tuple[PybulletSpring, ...]
+    damping: dict
+    time_step: float
+
+
+def _inertial_frame(p, model_body, link, client) -> np.ndarray:
+    info = p.getDynamicsInfo(model_body, link, physicsClientId=client)
+    T = np.eye(4)
+    T[:3, :3] = np.array(p.getMatrixFromQuaternion(info[4])).reshape(3, 3)
+    T[:3, 3] = info[3]
+    return T
+
+
+def _quaternion(R) -> list[float]:
+    """(x, y, z, w) of a rotation matrix (PyBullet's order)."""
+    w, x, y, z = matrix_quaternion(R)
+    return [x, y, z, w]
+
+
+def load_pybullet_model(
+    urdf_text: str,
+    *,
+    time_step: float = DEFAULT_TIME_STEP,
+    client: int | None = None,
+    max_force: float = MAX_CONSTRAINT_FORCE,
+) -> PybulletModel:
+    """Load a cfb_pin URDF into PyBullet (fixed base, inertias from the file, no gravity) and close its loops.
+
+    Raises:
+        OptionalDependencyError: PyBullet is not installed.
+        UrdfError: A loop joint is of a type PyBullet cannot close here.
+    """
+    p = _pybullet()
+    if not time_step > 0:
+        raise ConfigError(f"PyBullet time_step must be > 0 s, got {time_step!r}", key="time_step", value=time_step)
+    tree = read_tree(urdf_text)
+    kinds = {
+        "fixed": p.JOINT_FIXED,
+        "revolute": p.JOINT_POINT2POINT,
+        "continuous": p.JOINT_POINT2POINT,
+        "spherical": p.JOINT_POINT2POINT,
+    }
+    for loop in tree.loop_joints:
+        if loop.type not in kinds:
+            raise UrdfError(
+                f"loop '{loop.name}': type '{loop.type}' cannot be closed in PyBullet",
+                element=f"loop_joint {loop.name}",
+            )
+    client = p.connect(p.DIRECT) if client is None else client
+    p.setGravity(0, 0, 0, physicsClientId=client)
+    p.setTimeStep(float(time_step), physicsClientId=client)
+    with tempfile.TemporaryDirectory(prefix="cfb_pin_pybullet_") as folder:
+        path = write_text_atomic(Path(folder) / f"{tree.name}.urdf", urdf_text)
+        with _quiet():
+            body = p.loadURDF(str(path), useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=client)
+    joints, links = {}, {tree.root: -1}
+    for index in range(p.getNumJoints(body, physicsClientId=client)):
+        info = p.getJointInfo(body, index, physicsClientId=client)
+        joints[info[1].decode()] = index
+        links[info[12].decode()] = index
+    for link in tree.links:
+        index = links[link.name]
+        p.changeDynamics(body, index, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0, physicsClientId=client)
+        if link.inertial is None:
+            p.changeDynamics(body, index, mass=0.0, localInertiaDiagonal=[0.0, 0.0, 0.0], physicsClientId=client)
+    for index in joints.values():
+        p.setJointMotorControl2(body, index, p.VELOCITY_CONTROL, force=0.0, physicsClientId=client)
+    closures = []
+    for loop in tree.loop_joints:
+        frames = []
+        for link, xyz, rpy in ((loop.link1, loop.xyz1, loop.rpy1), (loop.link2, loop.xyz2, loop.rpy2)):
+            frame = transform(xyz, rpy)
+            frames.append((links[link], frame, np.linalg.inv(_inertial_frame(p, body, links[link], client)) @ frame))
+        (a, fa, ca), (b, fb, cb) = frames
+        constraint = p.createConstraint(
+            body,
+            a,
+            body,
+            b,
+            kinds[loop.type],
+            [0, 0, 0],
+            ca[:3, 3].tolist(),
+            cb[:3, 3].tolist(),
+            _quaternion(ca[:3, :3]),
+            _quaternion(cb[:3, :3]),
+            physicsClientId=client,
+        )
+        p.changeConstraint(constraint, maxForce=float(max_force), physicsClientId=client)
+        closures.append(PybulletClosure(loop.name, loop.type, constraint, a, fa, b, fb))
+    springs = []
+    for spring in tree.springs:
+        ends = []
+        for frame in (spring.link1, spring.link2):
+            joint = tree.parent_joint(frame)
+            if joint is None or joint.type != "fixed":
+                raise UrdfError(
+                    f"spring '{spring.name}': frame '{frame}' must be a fixed child link",
+                    element=f"spring {spring.name}",
+                )
+            ends.append((links[joint.parent], np.array(joint.xyz, dtype=float)))
+        springs.append(
+            PybulletSpring(
+                spring.name, ends[0][0], ends[0][1], ends[1][0], ends[1][1], spring.stiffness, spring.rest_length
+            )
+        )
+    damping = {j.name: j.damping for j in tree.joints if j.damping > 0}
+    return PybulletModel(client, body, joints, links, tuple(closures), tuple(springs), damping, float(time_step))
+
+
+def link_point(model: PybulletModel, link: int, frame: np.ndarray) -> np.ndarray:
+    """World 4 x 4 pose of ``frame`` (4 x 4, or a point (3,)) given in a URDF link frame; point in -> point out."""
+    p = _pybullet()
+    if link == -1:
+        position, orientation = p.getBasePositionAndOrientation(model.body, physicsClientId=model.client)
+        pose = np.eye(4)
+        pose[:3, :3] = np.array(p.getMatrixFromQuaternion(orientation)).reshape(3, 3)
+        pose[:3, 3] = position
+        pose = pose @ np.linalg.inv(_inertial_frame(p, model.body, -1, model.client))
+    else:
+        state = p.getLinkState(model.body, link, computeForwardKinematics=True, physicsClientId=model.client)
+        pose = np.eye(4)
+        pose[:3, :3] = np.array(p.getMatrixFromQuaternion(state[5])).reshape(3, 3)
+        pose[:3, 3] = state[4]
+    frame = np.asarray(frame, dtype=float)
+    return pose[:3, :3] @ frame + pose[:3, 3] if frame.shape == (3,) else pose @ frame
+
+
+def apply_springs(model: PybulletModel) -> np.ndarray:
+    """Apply every spring's force k (L - L0) to its two links for the next step; return the lengths L, m."""
+    p = _pybullet()
+    lengths = []
+    for spring in model.springs:
+        a, b = link_point(model, spring.link1, spring.point1), link_point(model, spring.link2, spring.point2)
+        d = b - a
+        length = float(np.linalg.norm(d))
+        force = spring.stiffness * (length - spring.rest_length) * d / length  # on end 1, towards end 2 if stretched
+        p.applyExternalForce(
+            model.body, spring.link1, force.tolist(), a.tolist(), p.WORLD_FRAME, physicsClientId=model.client
+        )
+        p.applyExternalForce(
+            model.body, spring.link2, (-force).tolist(), b.tolist(), p.WORLD_FRAME, physicsClientId=model.client
+        )
+        lengths.append(length)
+    return np.array(lengths)
+
+
+def loop_gaps(model: PybulletModel) -> tuple[float, float]:
+    """(largest point gap m, largest weld rotation residual rad) of the closures at the current state."""
+    gap, angle = 0.0, 0.0
+    for closure in model.closures:
+        f1, f2 = link_point(model, closure.link1, closure.frame1), link_point(model, closure.link2, closure.frame2)
+        gap = max(gap, float(np.linalg.norm(f1[:3, 3] - f2[:3, 3])))
+        if closure.kind == "fixed":
+            cosine = (np.trace(f1[:3, :3].T @ f2[:3, :3]) - 1.0) / 2.0
+            angle = max(angle, math.acos(max(-1.0, min(1.0, cosine))))
+    return gap, angle
+
+
+def simulate_condition_pybullet(
+    design: Design,
+    condition: Condition,
+    *,
+    layout: ActuatorLayout | None = None,
+    time_step: float = DEFAULT_TIME_STEP,
+    record_interval: float = 1e-3,
+    initial_positions: dict | None = None,
+    initial_velocities: dict | None = None,
+) -> EngineResponse:
+    """Simulate ``condition`` on the URDF of the actuator of ``design`` in PyBullet (carriers prescribed).
+
+    Arguments as for :func:`cfb_pin.multibody.drake_engine.simulate_condition_drake`.
+
+    Raises:
+        OptionalDependencyError: PyBullet is not installed.
+    """
+    p = _pybullet()
+    model = load_pybullet_model(actuator_urdf(design, layout=layout), time_step=time_step)
+    try:
+        return _run(p, model, condition, record_interval, initial_positions or {}, initial_velocities or {})
+    finally:
+        p.disconnect(physicsClientId=model.client)
+
+
+def _run(p, model, condition, record_interval, positions, velocities) -> EngineResponse:
+    body, client, h = model.body, model.client, model.time_step
+    (u1, du1, _), (u2, du2, _) = condition.inputs(0.0)
+    positions = {**positions, "carrier_1": u1, "carrier_2": u2}
+    velocities = {**velocities, "carrier_1": du1, "carrier_2": du2}
+    for name, value in positions.items():
+        if name not in model.joints:
+            raise ConfigError(f"the PyBullet model has no joint '{name}'", key="initial_positions", value=name)
+        p.resetJointState(
+            body, model.joints[name], float(value), float(velocities.get(name, 0.0)), physicsClientId=client
+        )
+    carriers = [model.joints[n] for n in _CARRIERS]
+    output = model.joints[_OUTPUT]
+    damping = model.damping.get(_OUTPUT, 0.0)
+    steps = max(1, int(math.ceil(condition.duration / h - 1e-9)))
+    every = max(1, int(round(record_interval / h)))
+    records = {k: [] for k in ("time", "u1", "u2", "q", "gap", "angle")}
+
+    def record(t):
+        gap, angle = loop_gaps(model)
+        values = (t, *(p.getJointState(body, j, physicsClientId=client)[0] for j in (*carriers, output)), gap, angle)
+        for key, value in zip(records, values):
+            records[key].append(float(value))
+
+    record(0.0)
+    start = _time.perf_counter()
+    for step in range(1, steps + 1):
+        t = (step - 1) * h
+        (u1, du1, _), (u2, du2, _) = condition.inputs(step * h)
+        for joint, rate in zip(carriers, (du1, du2)):
+            p.setJointMotorControl2(
+                body,
+                joint,
+                p.VELOCITY_CONTROL,
+                targetVelocity=float(rate),
+                force=MAX_CONSTRAINT_FORCE,
+                physicsClientId=client,
+            )
+        rate = p.getJointState(body, output, physicsClientId=client)[1]
+        torque = -damping * rate + nmm_to_nm(float(condition.load(t)))
+        p.setJointMotorControl2(body, output, p.TORQUE_CONTROL, force=torque, physicsClientId=client)
+        apply_springs(model)
+        p.stepSimulation(physicsClientId=client)
+        for joint, value, rate in zip(carriers, (u1, u2), (du1, du2)):
+            p.resetJointState(body, joint, float(value), float(rate), physicsClientId=client)
+        if step % every == 0 or step == steps:
+            record(step * h)
+    wall = _time.perf_counter() - start
+    return EngineResponse(
+        engine="pybullet",
+        name=condition.name,
+        time=np.array(records["time"]),
+        u1=np.array(records["u1"]),
+        u2=np.array(records["u2"]),
+        q=np.array(records["q"]),
+        loop_gap=np.array(records["gap"]),
+        loop_angle_gap=np.array(records["angle"]),
+        time_step=h,
+        wall_time=wall,
+        settings={
+            "constraints": "createConstraint (point2point pins, fixed welds)",
+            "max_constraint_force_N": MAX_CONSTRAINT_FORCE,
+            "springs": "applyExternalForce each step",
+        },
+    )

@@ -1,0 +1,30 @@
+"""PyBullet loader: the URDF as a fixed-base multibody, loops closed by createConstraint, springs ready to apply."""
+
+from __future__ import annotations
+
+from ..description.urdf import ActuatorLayout
+from ..multibody.pybullet_engine import DEFAULT_TIME_STEP, PybulletModel, load_pybullet_model
+from ._source import file_or_design
+from .pinocchio import _urdf
+
+__all__ = ["load"]
+
+
+def load(
+    source="table2",
+    *,
+    which: str = "actuator",
+    layout: ActuatorLayout | None = None,
+    time_step: float = DEFAULT_TIME_STEP,
+    client: int | None = None,
+) -> PybulletModel:
+    """A :class:`cfb_pin.multibody.pybullet_engine.PybulletModel` of a cfb_pin ``.urdf`` file or of a design.
+
+    Call :func:`cfb_pin.multibody.pybullet_engine.apply_springs` before every ``stepSimulation``.
+
+    Raises:
+        OptionalDependencyError: PyBullet is not installed (``pip install 'cfb_pin[pybullet]'``).
+    """
+    found = file_or_design(source, (".urdf",))
+    text = found.read_text(encoding="utf-8") if not hasattr(found, "design") else _urdf(found, which, layout)
+    return load_pybullet_model(text, time_step=time_step, client=client)

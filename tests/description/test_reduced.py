@@ -1,0 +1,92 @@
+"""Joint-level model: the grid equals the closed-form actuator torque and stiffness, the compact law reproduces them
+within its stated error (on the grid and off it), and the files round-trip."""
+
+import json
+
+import numpy as np
+import pytest
+
+from cfb_pin.description.reduced import (
+    REDUCED_CSV,
+    REDUCED_JSON,
+    evaluate,
+    read_reduced,
+    reduced_model,
+    write_reduced,
+)
+from cfb_pin.errors import ConfigError
+from cfb_pin.model.antagonistic import output_stiffness, output_torque
+from cfb_pin.model.design import TABLE_II
+from cfb_pin.units import nmm_to_nm
+
+
+@pytest.fixture(scope="module")
+def model():
+    return reduced_model(TABLE_II)
+
+
+def test_grid_is_the_closed_form_torque_and_stiffness(model):
+    q, u1, u2 = np.meshgrid(model.q, model.u1, model.u2, indexing="ij")
+    valid = np.isfinite(model.torque)
+    assert valid.sum() > 500
+    d1, d2 = (u1 - q)[valid], (q - u2)[valid]
+    assert d1.min() >= 0 and d1.max() <= 1 and d2.min() >= 0 and d2.max() <= 1
+    np.testing.assert_allclose(
+        model.torque[valid], nmm_to_nm(output_torque(TABLE_II, u1[valid], u2[valid], q[valid])), rtol=1e-13, atol=1e-15
+    )
+    np.testing.assert_allclose(
+        model.stiffness[valid], nmm_to_nm(output_stiffness(TABLE_II, u1[valid], u2[valid], q[valid])), rtol=1e-12
+    )
+    assert np.all(np.isnan(model.stiffness[~valid]))
+
+
+def test_law_reproduces_the_closed_form_within_its_stated_error(model):
+    assert model.degree <= 12
+    assert model.fit_error <= model.tolerance
+    assert model.max_torque_error <= model.torque_bound
+    # Off the grid too: random points whose flexions lie in the range.
+    rng = np.random.default_rng(7)
+    u1 = rng.uniform(-0.5, 2.0, 2000)
+    q = u1 - rng.uniform(0.0, 1.0, 2000)
+    u2 = q - rng.uniform(0.0, 1.0, 2000)
+    torque, stiffness = evaluate(model, q, u1, u2)
+    exact = nmm_to_nm(output_torque(TABLE_II, u1, u2, q))
+    assert np.max(np.abs(torque - exact)) <= model.torque_bound
+    scale = np.max(np.abs(nmm_to_nm(output_stiffness(TABLE_II, u1, u2, q))))
+    np.testing.assert_allclose(stiffness, nmm_to_nm(output_stiffness(TABLE_II, u1, u2, q)), atol=1e-3 * scale)
+    # Stiffness is minus the q derivative of the law's torque (finite difference of evaluate itself).
+    h = 1e-6
+    slope = (evaluate(model, q[:50] + h, u1[:50], u2[:50])[0] - evaluate(model, q[:50] - h, u1[:50], u2[:50])[0]) / (
+        2 * h
+    )
+    np.testing.assert_allclose(-slope, stiffness[:50], rtol=1e-6, atol=1e-9)
+
+
+def test_law_is_nan_outside_the_flexion_range(model):
+    torque, stiffness = evaluate(model, [0.0, 0.0], [1.5, 0.2], [0.0, 0.3])  # d1 = 1.5 > 1; d2 = -0.3 < 0
+    assert np.all(np.isnan(torque)) and np.all(np.isnan(stiffness))
+
+
+def test_files_round_trip(tmp_path, model):
+    json_path, csv_path = write_reduced(TABLE_II, tmp_path)
+    assert (json_path.name, csv_path.name) == (REDUCED_JSON, REDUCED_CSV)
+    back = read_reduced(json_path)
+    assert back.coefficients == model.coefficients and back.flexion_range == model.flexion_range
+    np.testing.assert_array_equal(np.isnan(back.torque), np.isnan(model.torque))
+    np.testing.assert_array_equal(back.torque[np.isfinite(back.torque)], model.torque[np.isfinite(model.torque)])
+    rows = csv_path.read_text().strip().splitlines()
+    assert rows[0] == "q_rad,u1_rad,u2_rad,torque_Nm,stiffness_Nm_per_rad"
+    assert len(rows) - 1 == int(np.isfinite(model.torque).sum())
+    q, u1, u2, tau, _ = (float(v) for v in rows[1].split(","))
+    assert tau == pytest.approx(float(nmm_to_nm(output_torque(TABLE_II, u1, u2, q))), rel=1e-13, abs=1e-16)
+    document = json.loads(json_path.read_text())
+    assert document["units"]["torque"] == "N m" and document["law"]["degree"] == model.degree
+
+
+def test_bad_inputs_are_refused():
+    with pytest.raises(ConfigError, match="increasing"):
+        reduced_model(TABLE_II, q_axis=[0.0, 0.0])
+    with pytest.raises(ConfigError, match="flexion_range"):
+        reduced_model(TABLE_II, flexion_range=(1.0, 0.0))
+    with pytest.raises(ConfigError, match="reaches"):
+        reduced_model(TABLE_II, tolerance=1e-30)
