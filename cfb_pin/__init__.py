@@ -1,13 +1,28 @@
 """cfb_pin: design and validation of crossed four-bar elastic branches for antagonistic VSAs."""
 
 from ._version import __version__
-from .errors import CfbPinError, ConfigError, DesignError, OptionalDependencyError, UrdfError  # noqa: E402
+from .errors import (  # noqa: E402
+    CfbPinError,
+    ConfigError,
+    DataFileError,
+    DesignError,
+    OptionalDependencyError,
+    UrdfError,
+)
 from .io.design_file import load_design, save_design  # noqa: E402
 from .model.design import DEFAULT_BOUNDS, PARAMETER_NAMES, TABLE_II, Bounds, Design, get_preset  # noqa: E402
 from .model.evaluator import BatchEvaluator, Evaluation, evaluate  # noqa: E402
 from .model.mass_properties import Material  # noqa: E402
-from .model.problem import PAPER_WEIGHTS, Constraints, Penalty, Problem, Scales, Weights  # noqa: E402
-from .model.target import PAPER_TARGET, PAPER_WORKSPACE, Target, Workspace  # noqa: E402
+from .model.problem import PAPER_WEIGHTS, Constraints, Fit, Penalty, Problem, Scales, Weights  # noqa: E402
+from .model.target import (  # noqa: E402
+    PAPER_TARGET,
+    PAPER_WORKSPACE,
+    PolynomialTarget,
+    SampledTarget,
+    StiffnessTarget,
+    Target,
+    Workspace,
+)
 
 __all__ = [
     "__version__",
@@ -24,6 +39,7 @@ __all__ = [
     "Evaluation",
     "CfbPinError",
     "ConfigError",
+    "DataFileError",
     "DesignError",
     "OptionalDependencyError",
     "UrdfError",
@@ -32,9 +48,13 @@ __all__ = [
     "Scales",
     "Constraints",
     "Penalty",
+    "Fit",
     "PAPER_WEIGHTS",
     "Material",
     "Target",
+    "PolynomialTarget",
+    "SampledTarget",
+    "StiffnessTarget",
     "Workspace",
     "PAPER_TARGET",
     "PAPER_WORKSPACE",

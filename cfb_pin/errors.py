@@ -6,6 +6,7 @@ __all__ = [
     "CfbPinError",
     "DesignError",
     "ConfigError",
+    "DataFileError",
     "UrdfError",
     "OptionalDependencyError",
     "FolderError",
@@ -47,6 +48,22 @@ class ConfigError(CfbPinError, ValueError):
         self.key = key
         self.value = value
         self.allowed = allowed
+
+
+class DataFileError(ConfigError):
+    """A user's data file (a sampled curve, a specification) is invalid; names the file, line and column.
+
+    Attributes:
+        path: The file.
+        line: 1-based line number at fault (None: the whole file).
+        column: 1-based column (field) number at fault (None: the whole line).
+    """
+
+    def __init__(self, message: str, path: str | None = None, line: int | None = None, column: int | None = None):
+        super().__init__(message, key="file", value=path)
+        self.path = path
+        self.line = line
+        self.column = column
 
 
 class UrdfError(CfbPinError, ValueError):

@@ -49,8 +49,30 @@ def build_parser() -> argparse.ArgumentParser:
     target = parser.add_mutually_exclusive_group()
     target.add_argument(
         "--target",
-        metavar="A1,A2",
-        help="target torque tau_ref = a1 dtheta + a2 dtheta^2: a1 in N mm/rad, a2 in N mm/rad^2 [default: 73.6,-35.5]",
+        metavar="A1,A2[,A3,...]",
+        help="polynomial target torque tau_ref = a1 dtheta + a2 dtheta^2 + a3 dtheta^3 + ..., a_i in N mm/rad^i "
+        "[default: 73.6,-35.5]",
+    )
+    target.add_argument(
+        "--target-file",
+        metavar="FILE.csv",
+        type=Path,
+        help="sampled target: a CSV with one header line, then flexion (rad) and torque (N mm) per line (>= 3 "
+        "points, flexion strictly increasing), joined by a shape-preserving cubic (PCHIP); the workspace "
+        "defaults to the file's flexion range",
+    )
+    target.add_argument(
+        "--stiffness-profile",
+        metavar="K0,K1[,...]",
+        help="target stiffness K_ref = k0 + k1 dtheta + k2 dtheta^2 + ... (k_i in N mm/rad^(i+1)), integrated "
+        "to a torque with tau_ref(0) = 0",
+    )
+    target.add_argument(
+        "--stiffness-file",
+        metavar="FILE.csv",
+        type=Path,
+        help="sampled target stiffness: a CSV of flexion (rad) and stiffness (N mm/rad), PCHIP, integrated to a "
+        "torque from tau_ref(0) = 0 (the file must cover dtheta = 0)",
     )
     target.add_argument(
         "--stiffness-range",
@@ -58,6 +80,29 @@ def build_parser() -> argparse.ArgumentParser:
         help="target from a desired antagonistic stiffness range: K_min and K_max in N mm/rad at "
         "preloads e_min and e_max in rad (a2 = (K_max - K_min) / (4 (e_max - e_min)), "
         "a1 = K_max / 2 - 2 a2 e_max)",
+    )
+    parser.add_argument(
+        "--extrapolate",
+        action="store_true",
+        help="let a sampled target (--target-file, --stiffness-file) extend beyond its points",
+    )
+    parser.add_argument(
+        "--workspace",
+        metavar="START,STOP[,N]",
+        help="flexion workspace: first and last sample in rad and the number of samples [default: 0,1,200, or a "
+        "target file's flexion range at 200 samples]",
+    )
+    parser.add_argument(
+        "--fit",
+        choices=("rmse", "minimax"),
+        help="torque error norm of J_T: rmse (E_T, the paper) or minimax (the largest error, a Chebyshev fit) "
+        "[default: rmse]",
+    )
+    parser.add_argument(
+        "--torque-band",
+        type=float,
+        metavar="B",
+        help="hard constraint |tau_B - tau_ref| <= B at every workspace sample, N mm",
     )
     parser.add_argument(
         "--config",
@@ -101,8 +146,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _configure(args):
-    from ..model.target import Target
-    from ..optim.config import RunConfig, load_config, parse_numbers, parse_weights
+    from ..optim.config import RunConfig, apply_problem_options, load_config, parse_weights
     from ..optim.ga import GASettings
 
     config = load_config(args.config) if args.config is not None else RunConfig()
@@ -113,12 +157,18 @@ def _configure(args):
                 "--weights is for a single run; --scan sets the weights itself", key="weights", value=args.weights
             )
         problem = problem.replace(weights=parse_weights(args.weights))
-    if args.target is not None:
-        a1, a2 = parse_numbers(args.target, 2, "target")
-        problem = problem.replace(target=Target(a1, a2))
-    if args.stiffness_range is not None:
-        k_min, k_max, e_min, e_max = parse_numbers(args.stiffness_range, 4, "stiffness-range")
-        problem = problem.replace(target=Target.from_stiffness_range(k_min, k_max, e_min, e_max))
+    problem = apply_problem_options(
+        problem,
+        target=args.target,
+        target_file=args.target_file,
+        stiffness_profile=args.stiffness_profile,
+        stiffness_file=args.stiffness_file,
+        stiffness_range=args.stiffness_range,
+        extrapolate=args.extrapolate,
+        workspace=args.workspace,
+        fit=args.fit,
+        torque_band=args.torque_band,
+    )
     config = config.replace(problem=problem)
     if args.seed is not None:
         config = config.replace(seed=args.seed)
@@ -134,16 +184,18 @@ def _configure(args):
 
 
 def _print_comparison(metrics: dict, reference: dict) -> None:
-    print(f"  {'':14s} {'this run':>14s} {'Table II (same model)':>22s}")
+    print(f"  {'':24s} {'this run':>14s} {'Table II (same model)':>22s}")
     for key, unit, fmt in (
         ("E_T", "N mm", ".5f"),
+        ("max_torque_error", "N mm", ".5f"),
         ("I_mean", "g mm^2", ".1f"),
         ("M", "g", ".4f"),
         ("d_G", "mm", ".4f"),
         ("J", "-", ".6f"),
     ):
-        print(f"  {key + ' (' + unit + ')':14s} {format(metrics[key], fmt):>14s} {format(reference[key], fmt):>22s}")
-    print(f"  {'feasible':14s} {str(bool(metrics['feasible'])):>14s} {str(bool(reference['feasible'])):>22s}")
+        this, other = (format(m[key], fmt) if m.get(key) is not None else "-" for m in (metrics, reference))
+        print(f"  {key + ' (' + unit + ')':24s} {this:>14s} {other:>22s}")
+    print(f"  {'feasible':24s} {str(bool(metrics['feasible'])):>14s} {str(bool(reference['feasible'])):>22s}")
 
 
 def _single(config, out: Path, resume: bool, progress: bool) -> int:
@@ -157,8 +209,11 @@ def _single(config, out: Path, resume: bool, progress: bool) -> int:
     settings = config.to_dict()
     seed = weights_seed(config.seed, weights)
     print(
-        f"cfb_pin.cli.optimize: weights (w_T, w_I, w_M) = {weights.as_tuple()}, target a1 = {problem.target.a1:g} "
-        f"N mm/rad, a2 = {problem.target.a2:g} N mm/rad^2, GA {config.ga.population} x <= {config.ga.generations} "
+        f"cfb_pin.cli.optimize: weights (w_T, w_I, w_M) = {weights.as_tuple()}, target {problem.target.describe()} "
+        f"on [{problem.workspace.start:g}, {problem.workspace.stop:g}] rad ({problem.workspace.samples} samples), "
+        f"fit {problem.fit.norm}"
+        f"{'' if problem.fit.torque_band is None else f', band {problem.fit.torque_band:g} N mm'}, "
+        f"GA {config.ga.population} x <= {config.ga.generations} "
         f"generations (stall {config.ga.stall_generations}, ftol {config.ga.ftol:g}), base seed {config.seed}"
     )
     existing = out / "results.json"

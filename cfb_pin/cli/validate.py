@@ -183,7 +183,8 @@ def format_table(report, mujoco=None) -> str:
         lines.append(
             f"quasi-static sweep: max |tau_multibody - tau_B| = {s.max_difference:.2g} N mm over "
             f"{s.flexion.size} flexions; RMSE to target {s.rmse_to_target:.4g} N mm "
-            f"(analytic {s.analytic_rmse_to_target:.4g}; paper ADAMS {PAPER_SWEEP_RMSE} for its design)"
+            f"(analytic {s.analytic_rmse_to_target:.4g}; paper ADAMS {PAPER_SWEEP_RMSE} for its design), "
+            f"max error {s.max_error_to_target:.4g} N mm (analytic {s.analytic_max_error_to_target:.4g})"
         )
     if report.energy is not None:
         e = report.energy

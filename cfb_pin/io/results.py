@@ -166,6 +166,14 @@ def parameter_table(
         ("Gear inertia", r"$I_g$", "I_g", "g mm^2", gear_inertia(design, problem.material.density), None),
         ("Torque RMSE", r"$E_T$", "E_T", "N mm", evaluation.E_T, f"{evaluation.E_T:.4f}"),
         (
+            "Max torque error",
+            r"$e_{max}$",
+            "max_torque_error",
+            "N mm",
+            evaluation.max_torque_error,
+            f"{evaluation.max_torque_error:.4f}",
+        ),
+        (
             "Mean equivalent inertia",
             r"$\bar I_{eq}$",
             "I_mean",
@@ -257,6 +265,7 @@ def scan_table_rows(entries, selection) -> list[dict]:
                 "w_I": entry.weights.inertia,
                 "w_M": entry.weights.mass,
                 "E_T": m["E_T"],
+                "max_torque_error": m.get("max_torque_error"),
                 "I_mean": m["I_mean"],
                 "M": m["M"],
                 "d_G": m["d_G"],
@@ -271,13 +280,17 @@ def scan_table_rows(entries, selection) -> list[dict]:
 
 
 def _scan_markdown(rows) -> str:
-    head = "| w_T | w_I | w_M | E_T (N mm) | I_mean (g mm²) | M (g) | d_G (mm) | J | feasible | kept | score |"
-    lines = [head, "|" + "---|" * 11]
+    head = (
+        "| w_T | w_I | w_M | E_T (N mm) | e_max (N mm) | I_mean (g mm²) | M (g) | d_G (mm) | J | feasible | kept "
+        "| score |"
+    )
+    lines = [head, "|" + "---|" * 12]
     for r in rows:
         score = "–" if r["score"] is None else f"{r['score']:.4f}"
         mark = " **(selected)**" if r["selected"] else ""
+        e_max = "–" if r["max_torque_error"] is None else f"{r['max_torque_error']:.4f}"
         lines.append(
-            f"| {r['w_T']:.1f} | {r['w_I']:.1f} | {r['w_M']:.1f} | {r['E_T']:.4f} | {r['I_mean']:.0f} | "
+            f"| {r['w_T']:.1f} | {r['w_I']:.1f} | {r['w_M']:.1f} | {r['E_T']:.4f} | {e_max} | {r['I_mean']:.0f} | "
             f"{r['M']:.2f} | {r['d_G']:.3f} | {r['J']:.6f} | {'yes' if r['feasible'] else 'no'} | "
             f"{'yes' if r['kept'] else 'no'} | {score}{mark} |"
         )
@@ -361,6 +374,7 @@ def write_results(
         "units": {
             **PARAMETER_UNITS,
             "E_T": "N mm",
+            "max_torque_error": "N mm",
             "I_mean": "g mm^2",
             "M": "g",
             "d_G": "mm",
@@ -370,7 +384,6 @@ def write_results(
         "derived": {
             "gear_inertia": gear_inertia(design, density),
             "d_G_sd": float(np.std(offsets)),
-            "max_torque_error": float(np.max(np.abs(evaluation.torque - evaluation.target_torque))),
         },
         "reference": {
             "name": "Table II",

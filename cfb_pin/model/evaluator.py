@@ -11,30 +11,47 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..errors import DesignError
-from ._codegen import compile_function
+from ..errors import ConfigError, DesignError
+from . import _codegen
 from .design import N_PARAMETERS, Design, validate_design_array
 from .objective import CONSTRAINT_NAMES, METRIC_NAMES, SAMPLE_OUTPUTS, design_metrics
 from .problem import PROBLEM_PARAMETER_NAMES, Problem
 from .target import Workspace
 
-__all__ = ["Evaluation", "BatchResult", "BatchEvaluator", "design_function", "evaluate"]
+__all__ = [
+    "DESIGN_INPUTS",
+    "Evaluation",
+    "BatchResult",
+    "BatchEvaluator",
+    "design_function",
+    "problem_inputs",
+    "evaluate",
+]
+
+#: Inputs of :func:`design_function`, in order: the design vector (11), the weights (3), the scalar
+#: problem parameters (PROBLEM_PARAMETER_NAMES), tau_ref at the N workspace samples (N mm) and the
+#: spring free-length offset delta (1, mm; MODEL.md s. 14). A new input is one more name here, one
+#: more symbol in :func:`design_function` and its default in :func:`problem_inputs`; the evaluators
+#: pass inputs by name.
+DESIGN_INPUTS = ("x", "weights", "params", "reference", "free_length_offset")
 
 
 @functools.cache
 def design_function(workspace: Workspace, with_samples: bool = False) -> ca.Function:
-    """The design-level CasADi function of (x[11], weights[3], params, free_length_offset) on ``workspace``.
+    """The design-level CasADi function of DESIGN_INPUTS on ``workspace``.
 
     Outputs ``metrics`` (METRIC_NAMES) and ``margins`` (CONSTRAINT_NAMES), plus the per-sample matrix
     (SAMPLE_OUTPUTS x N) when ``with_samples``. The lean version (no samples) has its common
     subexpressions eliminated, which hoists every per-design constant out of the per-sample work.
+    Only the workspace samples are compiled in: the target enters through ``reference``.
     """
     x = ca.SX.sym("x", N_PARAMETERS)
     weights = ca.SX.sym("weights", 3)
     params = ca.SX.sym("params", len(PROBLEM_PARAMETER_NAMES))
+    reference = ca.SX.sym("reference", workspace.samples)
     offset = ca.SX.sym("free_length_offset")
     metrics, margins, per_sample = design_metrics(
-        x, weights, params, workspace.flexions(), full=with_samples, free_length_offset=offset
+        x, weights, params, reference, workspace.flexions(), full=with_samples, free_length_offset=offset
     )
     outputs, names = [metrics, margins], ["metrics", "margins"]
     if with_samples:
@@ -44,13 +61,21 @@ def design_function(workspace: Workspace, with_samples: bool = False) -> ca.Func
         outputs = list(ca.cse(outputs))
     tag = hashlib.sha1(repr(workspace).encode()).hexdigest()[:8]
     suffix = "_full" if with_samples else ""
+    symbols = {"x": x, "weights": weights, "params": params, "reference": reference, "free_length_offset": offset}
     return ca.Function(
-        f"cfb_design_{tag}{suffix}",
-        [x, weights, params, offset],
-        outputs,
-        ["x", "weights", "params", "free_length_offset"],
-        names,
+        f"cfb_design_{tag}{suffix}", [symbols[n] for n in DESIGN_INPUTS], outputs, list(DESIGN_INPUTS), names
     )
+
+
+def problem_inputs(problem: Problem) -> dict[str, np.ndarray]:
+    """The problem's values of every input of :func:`design_function` but ``x`` (C-contiguous float64)."""
+    values = {
+        "weights": problem.weights.as_tuple(),
+        "params": problem.parameters(),
+        "reference": problem.reference(),
+        "free_length_offset": np.zeros(1),
+    }
+    return {name: np.ascontiguousarray(value, dtype=float) for name, value in values.items()}
 
 
 @dataclass(frozen=True)
@@ -61,6 +86,7 @@ class Evaluation:
         design: The design.
         J, J_T, J_I, J_M: Objective and its terms (dimensionless).
         E_T: Torque RMSE, N mm.
+        max_torque_error: e_max = max_j |tau_B - tau_ref|, N mm.
         I_mean: Mean equivalent inertia about O, g mm^2.
         M: Total mass, g.
         d_G: Mean centre-of-mass offset, mm.
@@ -80,6 +106,7 @@ class Evaluation:
     J_I: float
     J_M: float
     E_T: float
+    max_torque_error: float
     I_mean: float
     M: float
     d_G: float
@@ -116,9 +143,8 @@ def evaluate(design, problem: Problem | None = None, *, free_length_offset: floa
     if not isinstance(design, Design):
         design = Design.from_array(design)
     function = design_function(problem.workspace, with_samples=True)
-    metrics, margins, per_sample = function(
-        design.to_array(), problem.weights.as_tuple(), problem.parameters(), float(offset[0])
-    )
+    inputs = {**problem_inputs(problem), "x": design.to_array(), "free_length_offset": offset.reshape(1)}
+    metrics, margins, per_sample = function(*[inputs[name] for name in DESIGN_INPUTS])
     metrics = np.asarray(metrics).ravel()
     margins = np.asarray(margins).ravel()
     per_sample = np.asarray(per_sample)
@@ -131,33 +157,8 @@ def evaluate(design, problem: Problem | None = None, *, free_length_offset: floa
         margins=dict(zip(CONSTRAINT_NAMES, margins.tolist())),
         flexion=flexion,
         samples={name: per_sample[i].copy() for i, name in enumerate(SAMPLE_OUTPUTS)},
-        target_torque=problem.target.torque(flexion),
+        target_torque=inputs["reference"].copy(),
     )
-
-
-@dataclass(frozen=True)
-class BatchResult:
-    """Metrics of a population; every array has one row per design.
-
-    Attributes:
-        metrics: (n, len(METRIC_NAMES)) array, columns METRIC_NAMES.
-        margins: (n, len(CONSTRAINT_NAMES)) array, columns CONSTRAINT_NAMES.
-    """
-
-    metrics: np.ndarray
-    margins: np.ndarray
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        """A metric (``"J"``, ``"E_T"``, ...) or margin (``"grashof"``, ...) column by name."""
-        if name in METRIC_NAMES:
-            column = self.metrics[:, METRIC_NAMES.index(name)]
-            return column.astype(bool) if name == "feasible" else column
-        if name in CONSTRAINT_NAMES:
-            return self.margins[:, CONSTRAINT_NAMES.index(name)]
-        raise KeyError(f"unknown metric '{name}'; known: {', '.join(METRIC_NAMES + CONSTRAINT_NAMES)}")
-
-    def __len__(self) -> int:
-        return self.metrics.shape[0]
 
 
 def _offsets(values, n: int) -> np.ndarray:
@@ -192,6 +193,46 @@ def _offsets(values, n: int) -> np.ndarray:
     return array
 
 
+_COMPILED: dict[tuple, object] = {}
+
+
+def _compiled(function: ca.Function):
+    """The compiled ``function``, built or loaded from the disk cache once per process (and compiler, cache folder).
+
+    Code generation and hashing alone take ~0.2 s for the 200-sample function; evaluators for new
+    targets on the same workspace then cost nothing.
+    """
+    key = (function.name(), _codegen.find_compiler(), str(_codegen.cache_dir()))
+    if key not in _COMPILED:
+        _COMPILED[key] = _codegen.compile_function(function)
+    return _COMPILED[key]
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Metrics of a population; every array has one row per design.
+
+    Attributes:
+        metrics: (n, len(METRIC_NAMES)) array, columns METRIC_NAMES.
+        margins: (n, len(CONSTRAINT_NAMES)) array, columns CONSTRAINT_NAMES.
+    """
+
+    metrics: np.ndarray
+    margins: np.ndarray
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """A metric (``"J"``, ``"E_T"``, ...) or margin (``"grashof"``, ...) column by name."""
+        if name in METRIC_NAMES:
+            column = self.metrics[:, METRIC_NAMES.index(name)]
+            return column.astype(bool) if name == "feasible" else column
+        if name in CONSTRAINT_NAMES:
+            return self.margins[:, CONSTRAINT_NAMES.index(name)]
+        raise KeyError(f"unknown metric '{name}'; known: {', '.join(METRIC_NAMES + CONSTRAINT_NAMES)}")
+
+    def __len__(self) -> int:
+        return self.metrics.shape[0]
+
+
 class BatchEvaluator:
     """Evaluates (n, 11) populations with one compiled CasADi function applied to every row.
 
@@ -209,10 +250,9 @@ class BatchEvaluator:
         self.problem = Problem() if problem is None else problem
         self.threads = max(1, int(threads if threads is not None else (os.cpu_count() or 1)))
         base = design_function(self.problem.workspace)
-        self._compiled = compile_function(base) if compiled else None
+        self._compiled = _compiled(base) if compiled else None
         self.function = base if self._compiled is None else self._compiled.function
-        self._params = np.ascontiguousarray(self.problem.parameters())
-        self._weights = np.array(self.problem.weights.as_tuple())
+        self._inputs = problem_inputs(self.problem)
         self._maps: dict[int, ca.Function] = {}
         self._pool = ThreadPoolExecutor(self.threads - 1) if self.threads > 1 and self._compiled else None
 
@@ -221,57 +261,86 @@ class BatchEvaluator:
         """True when the compiled C code is used (False: CasADi's virtual machine)."""
         return self._compiled is not None
 
-    def _run_compiled(self, rows, weights, offsets, metrics, margins):
-        n = rows.shape[0]
+    @property
+    def library(self):
+        """Path of the compiled shared library (None on CasADi's virtual machine); one per workspace."""
+        return None if self._compiled is None else self._compiled.library
+
+    def _run_compiled(self, inputs, metrics, margins):
+        n = metrics.shape[0]
         if self._pool is None or n < 2 * self.threads:
-            self._compiled.batch([rows, weights, self._params, offsets], [metrics, margins])
+            self._compiled.batch(inputs, [metrics, margins])
             return
         edges = np.linspace(0, n, self.threads + 1).astype(int)
         blocks = [
-            (
-                [rows[a:b], weights, self._params, offsets if offsets.ndim == 1 else offsets[a:b]],
-                [metrics[a:b], margins[a:b]],
-            )
-            for a, b in zip(edges[:-1], edges[1:])
+            ([a[lo:hi] if a.ndim == 2 else a for a in inputs], [metrics[lo:hi], margins[lo:hi]])
+            for lo, hi in zip(edges[:-1], edges[1:])
         ]
         jobs = [self._pool.submit(self._compiled.batch, *block) for block in blocks[1:]]
         self._compiled.batch(*blocks[0])  # the calling thread takes the first block
         for job in jobs:
             job.result()
 
-    def _run_vm(self, rows, weights, offsets):
-        n = rows.shape[0]
+    def _run_vm(self, inputs, n):
         if n not in self._maps:
             parallel = self.threads > 1 and n > 1
             self._maps[n] = (
                 self.function.map(n, "thread", min(self.threads, n)) if parallel else self.function.map(n, "serial")
             )
-        offsets = np.broadcast_to(offsets.ravel(), (n,)).reshape(1, n)
-        metrics, margins = self._maps[n](rows.T, weights, self._params, offsets)
+        metrics, margins = self._maps[n](*[a.T if a.ndim == 2 else a for a in inputs])
         return np.asarray(metrics).T.copy(), np.asarray(margins).T.copy()
 
-    def evaluate(self, population, weights=None, *, free_length_offsets=None, check_bounds: bool = True) -> BatchResult:
+    def _assemble(self, rows, weights, overrides) -> list[np.ndarray]:
+        """The inputs in DESIGN_INPUTS order: shared (size,) arrays or per-row (n, size) arrays."""
+        values = {**self._inputs, "x": rows}
+        if weights is not None:
+            overrides = {"weights": weights, **overrides}
+        for name, value in overrides.items():
+            if name not in DESIGN_INPUTS or name == "x":
+                raise ConfigError(
+                    f"BatchEvaluator.evaluate: unknown input {name!r}; known: {', '.join(DESIGN_INPUTS[1:])}", key=name
+                )
+            values[name] = np.ascontiguousarray(value, dtype=float)
+        n = rows.shape[0]
+        for i, name in enumerate(DESIGN_INPUTS):
+            a, size = values[name], self.function.size1_in(i)
+            if a.shape[-1:] != (size,) or a.ndim > 2 or (a.ndim == 2 and a.shape[0] != n):
+                raise ConfigError(
+                    f"BatchEvaluator.evaluate: input {name!r} must have shape ({size},) or ({n}, "
+                    f"{size}), got {a.shape}",
+                    key=name,
+                    value=a.shape,
+                )
+        return [values[name] for name in DESIGN_INPUTS]
+
+    def evaluate(
+        self, population, weights=None, *, free_length_offsets=None, check_bounds: bool = True, **inputs
+    ) -> BatchResult:
         """Evaluate a population.
 
         Args:
             population: (n, 11) or (11,) designs, units of the design vector.
-            weights: Optional (w_T, w_I, w_M) overriding the problem's weights.
+            weights: Optional (w_T, w_I, w_M) overriding the problem's weights ((3,) or per row (n, 3)).
             free_length_offsets: delta per row (n,) or one number for all, mm: spring free length minus
                 installed length l0 (MODEL.md s. 14); default 0 (free at installation).
             check_bounds: Reject rows outside the problem's bounds with a DesignError.
+            **inputs: Other DESIGN_INPUTS overriding the problem's, shared (size,) or per row (n, size):
+                e.g. ``reference`` (tau_ref at the workspace samples, N mm) for another target on the same
+                workspace, without recompiling.
         """
         rows = validate_design_array(population, self.problem.bounds if check_bounds else None)
         rows = np.ascontiguousarray(np.atleast_2d(rows), dtype=float)
-        w = self._weights if weights is None else np.ascontiguousarray(weights, dtype=float)
         n = rows.shape[0]
-        offsets = _offsets(free_length_offsets, n)
+        if free_length_offsets is not None:
+            inputs = {**inputs, "free_length_offset": _offsets(free_length_offsets, n)}
+        arguments = self._assemble(rows, weights, inputs)
         if n == 0:
             return BatchResult(np.zeros((0, len(METRIC_NAMES))), np.zeros((0, len(CONSTRAINT_NAMES))))
         if self._compiled is None:
-            return BatchResult(*self._run_vm(rows, w, offsets))
+            return BatchResult(*self._run_vm(arguments, n))
         metrics = np.empty((n, len(METRIC_NAMES)))
         margins = np.empty((n, len(CONSTRAINT_NAMES)))
-        self._run_compiled(rows, w, offsets, metrics, margins)
+        self._run_compiled(arguments, metrics, margins)
         return BatchResult(metrics, margins)
 
     def close(self) -> None:

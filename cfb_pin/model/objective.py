@@ -74,6 +74,7 @@ CONSTRAINT_NAMES = (
     "dead_point_input",  # max_j sin^2(20 deg) - sin^2(psi - theta)
     "dead_point_coupler",  # max_j sin^2(20 deg) - sin^2(psi - phi)
     "gear_hole",  # r_h / r_p - 0.8
+    "torque_band",  # max_j |tau_B - tau_ref| - band, N mm (-inf without a band)
 )
 CONSTRAINT_UNITS = {
     "shortest_link": "mm",
@@ -86,6 +87,7 @@ CONSTRAINT_UNITS = {
     "dead_point_input": "-",
     "dead_point_coupler": "-",
     "gear_hole": "-",
+    "torque_band": "N mm",
 }
 
 #: Scalar metrics of :func:`design_metrics`, in order; the margins follow them.
@@ -95,6 +97,7 @@ METRIC_NAMES = (
     "J_I",
     "J_M",
     "E_T",
+    "max_torque_error",
     "I_mean",
     "M",
     "d_G",
@@ -161,13 +164,15 @@ def sample_function(full: bool = True) -> ca.Function:
     )
 
 
-def design_metrics(x, weights, params, flexions, full: bool = False, free_length_offset=0.0):
+def design_metrics(x, weights, params, reference, flexions, full: bool = False, free_length_offset=0.0):
     """Design-level metrics as SX expressions (the per-sample function is inlined at each sample).
 
     Args:
         x: Design vector (SX 11x1).
         weights: (w_T, w_I, w_M) (SX 3x1).
         params: Problem parameters (SX, order of PROBLEM_PARAMETER_NAMES).
+        reference: tau_ref at the workspace samples, N mm (SX N x 1: a parameter, so any target on the
+            same workspace uses the same compiled code).
         flexions: The workspace samples, rad (numbers, fixed at graph construction).
         full: Compute every row of SAMPLE_OUTPUTS (else only LEAN_SAMPLE_OUTPUTS).
         free_length_offset: delta = spring free length - installed length l0, mm (SX scalar or number;
@@ -185,11 +190,11 @@ def design_metrics(x, weights, params, flexions, full: bool = False, free_length
     per_sample = sample_fn.map(samples)(flexions, x, install.vector(), params)
     row = {name: per_sample[i, :] for i, name in enumerate(names)}
 
-    a1, a2 = _param(params, "a1"), _param(params, "a2")
-    reference = a1 * flexions + a2 * flexions**2
-    error = row["torque"] - reference
+    error = row["torque"] - ca.reshape(reference, 1, samples)
     rmse = ca.sqrt(ca.sumsqr(error) / samples)
-    torque_term = rmse / ca.mmax(ca.fabs(reference))
+    max_error = ca.mmax(ca.fabs(error))
+    torque_norm = ca.if_else(_param(params, "minimax") > 0.5, max_error, rmse)
+    torque_term = torque_norm / ca.mmax(ca.fabs(reference))
 
     i_mean = ca.sum2(row["equivalent_inertia"]) / samples
     com = ca.vertcat(row["com_x"], row["com_y"])
@@ -222,6 +227,7 @@ def design_metrics(x, weights, params, flexions, full: bool = False, free_length
         ca.mmax(sin2 - row["sin_input"] ** 2),
         ca.mmax(sin2 - row["sin_coupler"] ** 2),
         gear_hole_margin(x),
+        max_error - _param(params, "torque_band"),
     )
     violation = ca.sum1(ca.fmax(margins, 0))
     feasible = violation <= 0
@@ -229,6 +235,18 @@ def design_metrics(x, weights, params, flexions, full: bool = False, free_length
         feasible, 0, _param(params, "penalty_offset") + _param(params, "penalty_scale") * violation
     )
     metrics = ca.vertcat(
-        objective, torque_term, inertia_term, mass_term, rmse, i_mean, mass, d_g, rest, violation, feasible, penalized
+        objective,
+        torque_term,
+        inertia_term,
+        mass_term,
+        rmse,
+        max_error,
+        i_mean,
+        mass,
+        d_g,
+        rest,
+        violation,
+        feasible,
+        penalized,
     )
     return metrics, margins, per_sample

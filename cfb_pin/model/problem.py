@@ -19,6 +19,8 @@ __all__ = [
     "Scales",
     "Constraints",
     "Penalty",
+    "Fit",
+    "FIT_NORMS",
     "Problem",
     "PAPER_WEIGHTS",
     "PROBLEM_PARAMETER_NAMES",
@@ -149,11 +151,37 @@ class Penalty:
         object.__setattr__(self, "scale", _finite("penalty.scale", self.scale, nonnegative=True))
 
 
+#: How the torque error enters J_T: the RMSE E_T (the paper) or the largest error e_max (a Chebyshev fit).
+FIT_NORMS = ("rmse", "minimax")
+
+
+@dataclass(frozen=True)
+class Fit:
+    """How the branch torque is fitted to the target.
+
+    Attributes:
+        norm: ``"rmse"``: J_T = E_T / max|tau_ref| (the paper); ``"minimax"``: J_T = e_max / max|tau_ref|
+            with e_max = max_j |tau_B - tau_ref| (the GA minimises it directly, IPOPT through an
+            epigraph variable).
+        torque_band: If given, |tau_B - tau_ref| <= torque_band at every sample is a hard constraint, N mm.
+    """
+
+    norm: str = "rmse"
+    torque_band: float | None = None
+
+    def __post_init__(self):
+        if self.norm not in FIT_NORMS:
+            raise ConfigError(
+                f"fit.norm must be one of {', '.join(FIT_NORMS)}, got {self.norm!r}", key="fit.norm", value=self.norm
+            )
+        if self.torque_band is not None:
+            object.__setattr__(self, "torque_band", _finite("fit.torque_band", self.torque_band, positive=True))
+
+
 #: Order of the numeric problem parameters passed to the compiled model (see :meth:`Problem.parameters`).
-#: The workspace samples are not among them: they are compiled into the model as constants.
+#: The target's values at the workspace samples are a separate input (:meth:`Problem.reference`); the
+#: workspace samples themselves are compiled into the model as constants.
 PROBLEM_PARAMETER_NAMES = (
-    "a1",
-    "a2",
     "density",
     "spring_length",
     "spring_deviation",
@@ -164,6 +192,8 @@ PROBLEM_PARAMETER_NAMES = (
     "sin2_dead_point",
     "penalty_offset",
     "penalty_scale",
+    "minimax",  # 1.0: J_T uses e_max, 0.0: the RMSE
+    "torque_band",  # N mm; +inf when there is no band
 )
 
 
@@ -180,6 +210,7 @@ class Problem:
         constraints: Feasibility settings.
         penalty: Penalty for infeasible designs.
         bounds: Box bounds of the design vector.
+        fit: Error norm of J_T and the optional torque band.
     """
 
     target: Target = PAPER_TARGET
@@ -190,9 +221,14 @@ class Problem:
     constraints: Constraints = field(default_factory=Constraints)
     penalty: Penalty = field(default_factory=Penalty)
     bounds: Bounds = DEFAULT_BOUNDS
+    fit: Fit = field(default_factory=Fit)
 
     def __post_init__(self):
-        self.target.check_nonzero(self.workspace)
+        if not isinstance(self.target, Target):
+            raise ConfigError(
+                f"Problem.target must be a Target, got {type(self.target).__name__}", key="target", value=self.target
+            )
+        self.target.check(self.workspace)
 
     def replace(self, **changes) -> Problem:
         """A copy with some fields changed (validated again)."""
@@ -203,8 +239,6 @@ class Problem:
         c = self.constraints
         return np.array(
             [
-                self.target.a1,
-                self.target.a2,
                 self.material.density,
                 c.spring_length,
                 c.spring_tolerance * c.spring_length,
@@ -215,13 +249,19 @@ class Problem:
                 math.sin(c.dead_point_angle) ** 2,
                 self.penalty.offset,
                 self.penalty.scale,
+                1.0 if self.fit.norm == "minimax" else 0.0,
+                math.inf if self.fit.torque_band is None else self.fit.torque_band,
             ]
         )
+
+    def reference(self) -> np.ndarray:
+        """tau_ref at the workspace samples, N mm, shape (N,): the evaluator's ``reference`` input."""
+        return self.target.values(self.workspace)
 
     def to_dict(self) -> dict:
         """A JSON-ready description of the problem."""
         return {
-            "target": dataclasses.asdict(self.target),
+            "target": self.target.to_dict(),
             "workspace": dataclasses.asdict(self.workspace),
             "material": dataclasses.asdict(self.material),
             "weights": dataclasses.asdict(self.weights),
@@ -229,4 +269,5 @@ class Problem:
             "constraints": dataclasses.asdict(self.constraints),
             "penalty": dataclasses.asdict(self.penalty),
             "bounds": self.bounds.to_dict(),
+            "fit": dataclasses.asdict(self.fit),
         }

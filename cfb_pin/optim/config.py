@@ -15,11 +15,19 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from ..errors import ConfigError, DesignError
+from ..errors import ConfigError, DataFileError, DesignError
 from ..model.design import PARAMETER_NAMES, Bounds
 from ..model.mass_properties import Material
-from ..model.problem import Constraints, Penalty, Problem, Scales, Weights
-from ..model.target import Target, Workspace, get_target_preset
+from ..model.problem import Constraints, Fit, Penalty, Problem, Scales, Weights
+from ..model.target import (
+    TARGET_KEYS,
+    PolynomialTarget,
+    SampledTarget,
+    StiffnessTarget,
+    Target,
+    Workspace,
+    target_from_table,
+)
 from .ga import GASettings
 from .polish import PolishSettings
 from .scan import ScanSettings
@@ -30,18 +38,30 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["RunConfig", "TABLES", "load_config", "config_from_dict", "parse_weights", "parse_numbers"]
+__all__ = [
+    "RunConfig",
+    "TABLES",
+    "load_config",
+    "config_from_dict",
+    "parse_weights",
+    "parse_numbers",
+    "parse_workspace",
+    "parse_number_list",
+    "workspace_for",
+    "apply_problem_options",
+]
 
 #: Allowed keys of each table (``weights`` may also be an array [w_T, w_I, w_M]).
 TABLES: dict[str, tuple[str, ...]] = {
     "weights": ("torque", "inertia", "mass"),
-    "target": ("preset", "a1", "a2"),
+    "target": TARGET_KEYS,
     "stiffness_range": ("k_min", "k_max", "preload_min", "preload_max"),
     "workspace": ("start", "stop", "samples"),
     "material": ("density",),
     "scales": ("inertia", "com_offset", "com_offset_weight", "mass"),
     "constraints": ("spring_length", "spring_tolerance", "dead_point_angle"),
     "penalty": ("offset", "scale"),
+    "fit": tuple(Fit.__dataclass_fields__),
     "bounds": PARAMETER_NAMES,
     "ga": tuple(GASettings.__dataclass_fields__),
     "polish": tuple(PolishSettings.__dataclass_fields__),
@@ -165,7 +185,7 @@ def _bounds(table: dict) -> Bounds:
         raise ConfigError(f"bounds.{exc.parameter}: {exc}", key=f"bounds.{exc.parameter}", value=exc.value) from exc
 
 
-def _target(data: Mapping) -> Target:
+def _target(data: Mapping, root) -> Target:
     target, stiffness = _table(data, "target"), _table(data, "stiffness_range")
     if target and stiffness:
         raise ConfigError("Give either [target] or [stiffness_range], not both", key="stiffness_range", value=stiffness)
@@ -177,16 +197,132 @@ def _target(data: Mapping) -> Target:
                 f"{', '.join(TABLES['stiffness_range'])}",
                 key=f"stiffness_range.{missing[0]}",
             )
-        return Target.from_stiffness_range(**stiffness)
-    preset = target.pop("preset", None)
-    base = get_target_preset(preset) if preset is not None else Target()
-    for key, value in target.items():
-        _number(f"target.{key}", value)
-    return Target(**{"a1": base.a1, "a2": base.a2, **target})
+        return PolynomialTarget.from_stiffness_range(**stiffness)
+    return target_from_table(target, root)
 
 
-def config_from_dict(data: Mapping, base: RunConfig | None = None) -> RunConfig:
+def parse_workspace(text: str, samples: int = 200) -> Workspace:
+    """A workspace from ``"START,STOP"`` or ``"START,STOP,N"`` (rad, rad, samples; N defaults to ``samples``)."""
+    parts = [p.strip() for p in str(text).split(",")]
+    if len(parts) not in (2, 3):
+        raise ConfigError(
+            f"workspace takes START,STOP[,N] (rad, rad, samples), got {text!r}", key="workspace", value=text
+        )
+    start, stop = parse_numbers(",".join(parts[:2]), 2, "workspace")
+    if len(parts) == 3:
+        try:
+            samples = int(parts[2])
+        except ValueError:
+            raise ConfigError(
+                f"workspace: the number of samples N must be an integer, got {parts[2]!r}",
+                key="workspace.samples",
+                value=parts[2],
+            ) from None
+    return Workspace(start, stop, samples)
+
+
+def parse_number_list(text: str, key: str, minimum: int = 1) -> tuple[float, ...]:
+    """At least ``minimum`` comma-separated finite numbers, e.g. ``"73.6,-35.5,4"``; ConfigError naming ``key``."""
+    parts = [p.strip() for p in str(text).split(",")]
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        raise ConfigError(f"{key} takes comma-separated numbers, got {text!r}", key=key, value=text) from None
+    if len(values) < minimum:
+        raise ConfigError(f"{key} takes at least {minimum} comma-separated numbers, got {text!r}", key=key, value=text)
+    for value in values:
+        _number(key, value)
+    return values
+
+
+def apply_problem_options(
+    problem: Problem,
+    *,
+    target: str | None = None,
+    target_file=None,
+    stiffness_profile: str | None = None,
+    stiffness_file=None,
+    stiffness_range: str | None = None,
+    extrapolate: bool = False,
+    workspace: str | None = None,
+    fit: str | None = None,
+    torque_band: float | None = None,
+) -> Problem:
+    """``problem`` with the command-line target, workspace and fit options applied (None: keep).
+
+    Args:
+        problem: The problem from the configuration.
+        target: ``"A1,A2[,A3,...]"``: tau_ref = sum_i a_i dtheta^i, a_i in N mm/rad^i.
+        target_file: CSV of (flexion rad, torque N mm) points, joined by PCHIP.
+        stiffness_profile: ``"K0,K1,..."``: K_ref = sum_i k_i dtheta^i (N mm/rad^(i+1)), integrated from 0.
+        stiffness_file: CSV of (flexion rad, stiffness N mm/rad) points, PCHIP, integrated from 0.
+        stiffness_range: ``"K_MIN,K_MAX,E_MIN,E_MAX"`` (N mm/rad, rad): the quadratic of MODEL.md s. 5.
+        extrapolate: Let a sampled target extend beyond its points.
+        workspace: ``"START,STOP[,N]"`` (rad, rad, samples). Without it, a file target's workspace is the
+            file's flexion range at the problem's number of samples.
+        fit: ``"rmse"`` or ``"minimax"``.
+        torque_band: |tau_B - tau_ref| <= torque_band at every sample, N mm.
+
+    Raises:
+        ConfigError: More than one target option, or an invalid value (DataFileError for a bad file).
+    """
+    given = {
+        k: v
+        for k, v in dict(
+            target=target,
+            target_file=target_file,
+            stiffness_profile=stiffness_profile,
+            stiffness_file=stiffness_file,
+            stiffness_range=stiffness_range,
+        ).items()
+        if v is not None
+    }
+    if len(given) > 1:
+        raise ConfigError(
+            f"Give one target option, got {', '.join('--' + k.replace('_', '-') for k in given)}",
+            key="target",
+            value=sorted(given),
+        )
+    new_target = None
+    if target is not None:
+        new_target = PolynomialTarget(parse_number_list(target, "target"))
+    elif target_file is not None:
+        new_target = SampledTarget.from_csv(target_file, extrapolate=extrapolate)
+    elif stiffness_profile is not None:
+        new_target = StiffnessTarget(coefficients=parse_number_list(stiffness_profile, "stiffness-profile"))
+    elif stiffness_file is not None:
+        new_target = StiffnessTarget.from_csv(stiffness_file, extrapolate=extrapolate)
+    elif stiffness_range is not None:
+        new_target = PolynomialTarget.from_stiffness_range(*parse_numbers(stiffness_range, 4, "stiffness-range"))
+    elif extrapolate:
+        raise ConfigError("--extrapolate applies to --target-file or --stiffness-file", key="extrapolate")
+    target_obj = problem.target if new_target is None else new_target
+    if workspace is not None:
+        space = parse_workspace(workspace, problem.workspace.samples)
+    elif new_target is not None:
+        space = workspace_for(target_obj, problem.workspace)
+    else:
+        space = problem.workspace
+    fit_obj = problem.fit
+    if fit is not None or torque_band is not None:
+        fit_obj = Fit(
+            norm=fit_obj.norm if fit is None else fit,
+            torque_band=fit_obj.torque_band if torque_band is None else torque_band,
+        )
+    return problem.replace(target=target_obj, workspace=space, fit=fit_obj)
+
+
+def workspace_for(target: Target, workspace: Workspace) -> Workspace:
+    """A sampled target's flexion range at ``workspace.samples`` (its default workspace), else ``workspace``."""
+    span = target.flexion_range
+    return workspace if span is None else Workspace(span[0], span[1], workspace.samples)
+
+
+def config_from_dict(data: Mapping, base: RunConfig | None = None, root=None) -> RunConfig:
     """A :class:`RunConfig` from parsed TOML; keys not given keep ``base`` (default: the paper's run).
+
+    A sampled target without a ``[workspace]`` table gets its points' flexion range (at the base's
+    number of samples). Relative target files are read from ``root`` (the TOML file's folder).
 
     Raises:
         ConfigError: Unknown table or key, wrong type, value out of range, or a target that vanishes on
@@ -205,13 +341,16 @@ def config_from_dict(data: Mapping, base: RunConfig | None = None) -> RunConfig:
         )
     b = base.problem
     weights = parse_weights(data["weights"]) if "weights" in data else b.weights
-    target = _target(data) if ("target" in data or "stiffness_range" in data) else b.target
+    target = _target(data, root) if ("target" in data or "stiffness_range" in data) else b.target
     workspace = _build("workspace", Workspace, {**_as(b.workspace), **_table(data, "workspace")})
+    if "workspace" not in data and ("target" in data or "stiffness_range" in data):
+        workspace = workspace_for(target, workspace)
     material = _build("material", Material, {**_as(b.material), **_table(data, "material")})
     scales = _build("scales", Scales, {**_as(b.scales), **_table(data, "scales")})
     constraints = _build("constraints", Constraints, {**_as(b.constraints), **_table(data, "constraints")})
     penalty = _build("penalty", Penalty, {**_as(b.penalty), **_table(data, "penalty")})
     bounds = _bounds(_table(data, "bounds")) if "bounds" in data else b.bounds
+    fit = _build("fit", Fit, {**_as(b.fit), **_table(data, "fit")})
     problem = Problem(
         target=target,
         workspace=workspace,
@@ -221,6 +360,7 @@ def config_from_dict(data: Mapping, base: RunConfig | None = None) -> RunConfig:
         constraints=constraints,
         penalty=penalty,
         bounds=bounds,
+        fit=fit,
     )
     ga = _build("ga", GASettings, {**base.ga.to_dict(), **_table(data, "ga")})
     polish = _build("polish", PolishSettings, {**base.polish.to_dict(), **_table(data, "polish")})
@@ -253,6 +393,8 @@ def load_config(path: str | os.PathLike, base: RunConfig | None = None) -> RunCo
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"'{path}' is not valid TOML: {exc}", key="config", value=str(path)) from exc
     try:
-        return config_from_dict(data, base)
+        return config_from_dict(data, base, root=path.parent)
+    except DataFileError:
+        raise
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}", key=exc.key, value=exc.value) from exc

@@ -49,6 +49,7 @@ SMOOTH_CONSTRAINT_GROUPS = (
     ("dead_point_input", "sin^2(20 deg) - sin_input_j^2, per sample", "N"),
     ("dead_point_coupler", "sin^2(20 deg) - sin_coupler_j^2, per sample", "N"),
     ("gear_hole", "r_h / r_p - 0.8", 1),
+    ("torque_band", "tau_B_j - tau_ref_j - B and tau_ref_j - tau_B_j - B (N mm), per sample; only with a band", "2N"),
 )
 
 
@@ -56,13 +57,15 @@ def _param(params, name):
     return params[PROBLEM_PARAMETER_NAMES.index(name)]
 
 
-def smooth_constraints(x, params, per_sample):
+def smooth_constraints(x, params, per_sample, reference=None):
     """Every feasibility condition as smooth rows ``g <= 0`` (CasADi), grouped as SMOOTH_CONSTRAINT_GROUPS.
 
     Args:
         x: Design vector (SX 11x1).
         params: Problem parameters (order of PROBLEM_PARAMETER_NAMES).
         per_sample: The (LEAN_SAMPLE_OUTPUTS x N) matrix returned by ``design_metrics(..., full=False)``.
+        reference: tau_ref at the samples (N mm, SX N x 1) when the problem has a torque band: adds the
+            band's 2N rows; None leaves them out (no band: its margin is -inf).
 
     Returns:
         (g, groups): the column of rows, and for each row the index of the evaluator margin it refines
@@ -89,11 +92,22 @@ def smooth_constraints(x, params, per_sample):
         "dead_point_coupler": sin2 - row["sin_coupler"] ** 2,
         "gear_hole": gear_hole_margin(x),
     }
-    sizes = {"closure": samples, "crossed": 2 * samples, "dead_point_input": samples, "dead_point_coupler": samples}
+    sizes = {
+        "closure": samples,
+        "crossed": 2 * samples,
+        "dead_point_input": samples,
+        "dead_point_coupler": samples,
+        "torque_band": 2 * samples,
+    }
+    if reference is not None:
+        error, band = row["torque"] - reference, _param(params, "torque_band")
+        blocks["torque_band"] = ca.vertcat(error - band, -error - band)
+    names = [name for name, _, _ in SMOOTH_CONSTRAINT_GROUPS if name in blocks]
+    counts = {name: count for name, _, count in SMOOTH_CONSTRAINT_GROUPS}
     groups = []
-    for name, _, count in SMOOTH_CONSTRAINT_GROUPS:
-        groups += [CONSTRAINT_NAMES.index(name)] * sizes.get(name, count)
-    return ca.vertcat(*[blocks[name] for name, _, _ in SMOOTH_CONSTRAINT_GROUPS]), np.array(groups)
+    for name in names:
+        groups += [CONSTRAINT_NAMES.index(name)] * sizes.get(name, counts[name])
+    return ca.vertcat(*[blocks[name] for name in names]), np.array(groups)
 
 
 @dataclass(frozen=True)
@@ -258,17 +272,33 @@ class PolishResult:
 
 
 @functools.lru_cache(maxsize=8)
-def _nlp(workspace: Workspace, settings: PolishSettings):
-    """IPOPT solver of one workspace; (weights, params, lower bounds, box spans) are NLP parameters."""
+def _nlp(workspace: Workspace, settings: PolishSettings, band: bool = False, minimax: bool = False):
+    """IPOPT solver of one workspace; (weights, params, reference, lower bounds, box spans) are NLP parameters.
+
+    With ``band`` the torque band's rows join the constraints. With ``minimax`` the torque term is an
+    epigraph variable t >= |tau_B_j - tau_ref_j| / max|tau_ref| (2N more rows), the NLP's last variable,
+    so the objective stays smooth; at the optimum t = e_max / max|tau_ref|, the GA's J_T.
+    """
     z = ca.SX.sym("z", N_PARAMETERS)
     weights = ca.SX.sym("weights", 3)
     params = ca.SX.sym("params", len(PROBLEM_PARAMETER_NAMES))
+    reference = ca.SX.sym("reference", workspace.samples)
     lower = ca.SX.sym("lower", N_PARAMETERS)
     span = ca.SX.sym("span", N_PARAMETERS)
     x = lower + span * z
-    metrics, _, per_sample = design_metrics(x, weights, params, workspace.flexions(), full=False)
-    g, groups = smooth_constraints(x, params, per_sample)
-    nlp = {"x": z, "p": ca.vertcat(weights, params, lower, span), "f": metrics[METRIC_NAMES.index("J")], "g": g}
+    metrics, _, per_sample = design_metrics(x, weights, params, reference, workspace.flexions(), full=False)
+    g, groups = smooth_constraints(x, params, per_sample, reference if band else None)
+    variables, objective, rows = z, metrics[METRIC_NAMES.index("J")], g
+    if minimax:
+        t = ca.SX.sym("t")
+        error = (per_sample[LEAN_SAMPLE_OUTPUTS.index("torque"), :].T - reference) / ca.mmax(ca.fabs(reference))
+        variables, rows = ca.vertcat(z, t), ca.vertcat(g, error - t, -error - t)
+        objective = (
+            weights[0] * t
+            + weights[1] * metrics[METRIC_NAMES.index("J_I")]
+            + weights[2] * metrics[METRIC_NAMES.index("J_M")]
+        )
+    nlp = {"x": variables, "p": ca.vertcat(weights, params, reference, lower, span), "f": objective, "g": rows}
     options = {
         "print_time": False,
         "ipopt.print_level": 0,
@@ -281,7 +311,7 @@ def _nlp(workspace: Workspace, settings: PolishSettings):
         "ipopt.mu_strategy": "adaptive",
     }
     solver = ca.nlpsol("cfb_polish", "ipopt", nlp, options)
-    constraints = ca.Function("cfb_polish_g", [z, params, lower, span], [g])
+    constraints = ca.Function("cfb_polish_g", [z, params, reference, lower, span], [g])
     return solver, constraints, groups
 
 
@@ -344,18 +374,24 @@ def polish(
             (),
             None,
         )
-    solver, constraints, _ = _nlp(problem.workspace, settings)
-    params = problem.parameters()
-    p = np.concatenate([w, params, lower, span])
+    minimax = problem.fit.norm == "minimax"
+    solver, constraints, groups = _nlp(problem.workspace, settings, problem.fit.torque_band is not None, minimax)
+    params, tau_ref = problem.parameters(), problem.reference()
+    p = np.concatenate([w, params, tau_ref, lower, span])
+    upper_z = np.where(span > 0, 1.0, 0.0)
+    ubg = np.full(len(groups), -settings.constraint_margin)
+    if minimax:  # the epigraph rows |error_j| / max|tau_ref| - t <= 0
+        ubg, upper_z = np.concatenate([ubg, np.zeros(2 * tau_ref.size)]), np.append(upper_z, np.inf)
     attempts = []
     for start in starts:
         before = evaluator.evaluate(start[None, :], w)
         z0 = np.clip(np.where(span > 0, (start - lower) / scale, 0.0), 0.0, 1.0)
+        x0 = np.append(z0, before["max_torque_error"][0] / np.max(np.abs(tau_ref))) if minimax else z0
         t0 = time.perf_counter()
         try:
-            solution = solver(x0=z0, p=p, lbx=0.0, ubx=np.where(span > 0, 1.0, 0.0), ubg=-settings.constraint_margin)
+            solution = solver(x0=x0, p=p, lbx=0.0, ubx=upper_z, ubg=ubg)
             stats = solver.stats()
-            z = np.clip(np.asarray(solution["x"]).ravel(), 0.0, 1.0)
+            z = np.clip(np.asarray(solution["x"]).ravel()[:N_PARAMETERS], 0.0, 1.0)
         except RuntimeError as exc:  # IPOPT gave up with an error: record it, keep the start
             stats = {"return_status": f"error: {str(exc).splitlines()[0][:200]}", "success": False, "iter_count": 0}
             z = z0
@@ -363,7 +399,7 @@ def polish(
         z, g, after = _snap_to_bounds(
             z,
             settings,
-            lambda zz: np.asarray(constraints(zz, params, lower, span)).ravel(),
+            lambda zz: np.asarray(constraints(zz, params, tau_ref, lower, span)).ravel(),
             lambda zz: evaluator.evaluate((lower + span * zz)[None, :], w),
         )
         x = np.clip(lower + span * z, lower, upper)

@@ -43,7 +43,7 @@ def stiffness_map(design: Design, preloads=None, outputs=None, workspace: Worksp
 
 
 def plot_stiffness_map(design: Design, target: Target = PAPER_TARGET, workspace: Workspace = PAPER_WORKSPACE):
-    """Two panels: the K_q map, and K_q at the unloaded equilibrium vs preload beside 2 (a1 + 2 a2 e).
+    """Two panels: the K_q map, and K_q at the unloaded equilibrium vs preload beside the target 2 K_ref(e).
 
     Returns:
         (Figure, StiffnessMap) so callers can check the plotted values.
@@ -57,7 +57,7 @@ def plot_stiffness_map(design: Design, target: Target = PAPER_TARGET, workspace:
     left.set_title("antagonistic stiffness (u1 = e, u2 = -e)")
     zero = int(np.argmin(np.abs(grid.output)))
     right.plot(grid.preload, grid.stiffness[zero], color="tab:blue", label="K_q = 2 K_B(e) (design)")
-    right.plot(grid.preload, 2 * target.stiffness(grid.preload), "k--", label="2 (a1 + 2 a2 e) (target)")
+    right.plot(grid.preload, 2 * target.stiffness(grid.preload), "k--", label="2 K_ref(e) (target)")
     right.set_xlabel("preload e [rad]")
     right.set_ylabel("K_q at q = 0 [N mm/rad]")
     right.legend()

@@ -405,6 +405,8 @@ class SweepReport:
         max_difference: max |torque - analytic_torque|, N mm.
         rmse_to_target: RMSE of the multibody curve to the target, N mm.
         analytic_rmse_to_target: RMSE of the closed-form curve to the target (E_T), N mm.
+        max_error_to_target: max |multibody torque - tau_ref|, N mm.
+        analytic_max_error_to_target: max |tau_B - tau_ref| of the closed form (e_max), N mm.
         paper_rmse: The paper's ADAMS post-processed RMSE (for its own design and target), N mm.
     """
 
@@ -417,6 +419,8 @@ class SweepReport:
     max_difference: float
     rmse_to_target: float
     analytic_rmse_to_target: float
+    max_error_to_target: float
+    analytic_max_error_to_target: float
     paper_rmse: float = PAPER_SWEEP_RMSE
 
     def summary(self) -> dict:
@@ -426,6 +430,8 @@ class SweepReport:
             "max_difference_nmm": self.max_difference,
             "rmse_to_target_nmm": self.rmse_to_target,
             "analytic_rmse_to_target_nmm": self.analytic_rmse_to_target,
+            "max_error_to_target_nmm": self.max_error_to_target,
+            "analytic_max_error_to_target_nmm": self.analytic_max_error_to_target,
             "max_loop_gap_m": float(np.max(self.loop_gap)),
             "paper_adams_rmse_nmm": self.paper_rmse,
         }
@@ -480,6 +486,8 @@ def quasi_static_sweep(
         max_difference=float(np.max(np.abs(torque - analytic))),
         rmse_to_target=float(np.sqrt(np.mean((torque - target_torque) ** 2))),
         analytic_rmse_to_target=float(np.sqrt(np.mean((analytic - target_torque) ** 2))),
+        max_error_to_target=float(np.max(np.abs(torque - target_torque))),
+        analytic_max_error_to_target=float(np.max(np.abs(analytic - target_torque))),
     )
 
 

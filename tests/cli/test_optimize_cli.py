@@ -174,7 +174,8 @@ def test_options_reach_the_problem(tmp_path, small_config):
     assert main(argv) in (0, 1)
     document = read_json(out / "results.json")
     assert document["weights"] == {"torque": 0.6, "inertia": 0.2, "mass": 0.2}
-    assert document["problem"]["target"] == {"a1": 60.0, "a2": 20.0}  # a2 = 40 / (4 * 0.5), a1 = 80 - 2 a2 0.5
+    # a2 = 40 / (4 * 0.5), a1 = 80 - 2 a2 0.5
+    assert document["problem"]["target"] == {"kind": "polynomial", "coefficients": [60.0, 20.0]}
     assert document["polish"]["attempts"] == [] and document["polish"]["accepted"] is False
     assert document["design"] == document["ga"]["design"]
 

@@ -15,7 +15,9 @@ from cfb_pin.model.target import Workspace
 
 
 def relative_difference(a, b):
-    return np.abs(a - b) / np.maximum(1.0, np.abs(b))
+    """|a - b| / max(1, |b|), 0 where both are the same infinity (the torque-band margin without a band)."""
+    with np.errstate(invalid="ignore"):
+        return np.where(a == b, 0.0, np.abs(a - b) / np.maximum(1.0, np.abs(b)))
 
 
 def test_batch_equals_single_design_on_1000_designs(batch_evaluator, feasible_designs):
@@ -32,7 +34,9 @@ def test_batch_equals_single_design_on_1000_designs(batch_evaluator, feasible_de
 def test_no_nan_for_100k_random_designs(batch_evaluator):
     population = random_designs(100_000, seed=3)
     result = batch_evaluator.evaluate(population)
-    assert np.all(np.isfinite(result.metrics)) and np.all(np.isfinite(result.margins))
+    band = CONSTRAINT_NAMES.index("torque_band")
+    assert np.all(np.isfinite(result.metrics)) and np.all(np.isfinite(np.delete(result.margins, band, axis=1)))
+    assert np.all(result.margins[:, band] == -np.inf)  # no band: that margin never binds
     infeasible = ~result["feasible"]
     assert infeasible.any()
     assert np.all(result["violation"][infeasible] > 0)

@@ -75,7 +75,7 @@ def test_batch_offsets_per_row_and_shared_match_the_single_design_route(problem)
 
 
 def test_design_function_names_the_offset_input():
-    assert design_function(PAPER_WORKSPACE).name_in() == ["x", "weights", "params", "free_length_offset"]
+    assert design_function(PAPER_WORKSPACE).name_in() == ["x", "weights", "params", "reference", "free_length_offset"]
 
 
 @pytest.mark.parametrize("bad", [np.zeros(3), [np.nan, 0, 0, 0], "x"])

@@ -11,7 +11,7 @@ from cfb_pin.model.evaluator import evaluate
 from cfb_pin.model.mass_properties import ALUMINIUM_DENSITY
 from cfb_pin.model.objective import CONSTRAINT_NAMES
 from cfb_pin.model.problem import Constraints, Problem, Weights
-from cfb_pin.model.target import Target, Workspace
+from cfb_pin.model.target import PolynomialTarget, Workspace
 
 
 def numpy_structure(design, P, Q, density=ALUMINIUM_DENSITY):
@@ -146,11 +146,11 @@ def test_constraint_names_are_complete():
 
 
 def test_target_from_stiffness_range_gives_requested_antagonistic_stiffness():
-    target = Target.from_stiffness_range(k_min=60.0, k_max=200.0, preload_min=0.1, preload_max=0.6)
+    target = PolynomialTarget.from_stiffness_range(k_min=60.0, k_max=200.0, preload_min=0.1, preload_max=0.6)
     for preload, expected in ((0.1, 60.0), (0.6, 200.0)):
         assert 2 * target.stiffness(preload) == pytest.approx(expected)
     with pytest.raises(ConfigError, match="preload_max"):
-        Target.from_stiffness_range(60, 200, 0.5, 0.5)
+        PolynomialTarget.from_stiffness_range(60, 200, 0.5, 0.5)
 
 
 @pytest.mark.parametrize(
@@ -166,7 +166,7 @@ def test_bad_problem_configuration(kwargs, key):
         if "weights" in kwargs:
             Weights(*kwargs["weights"])
         else:
-            Problem(target=Target(*kwargs["target"]))
+            Problem(target=PolynomialTarget(kwargs["target"]))
     assert info.value.key == key
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from cfb_pin.errors import ConfigError
-from cfb_pin.model.target import Target
+from cfb_pin.model.target import PolynomialTarget
 from cfb_pin.optim.config import RunConfig, config_from_dict, load_config, parse_numbers, parse_weights
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "paper.toml"
@@ -39,8 +39,8 @@ def test_stiffness_range_target():
     config = config_from_dict(
         {"stiffness_range": {"k_min": 120.0, "k_max": 160.0, "preload_min": 0.0, "preload_max": 0.5}}
     )
-    assert config.problem.target == Target.from_stiffness_range(120.0, 160.0, 0.0, 0.5)
-    assert config.problem.target.a2 == pytest.approx(20.0)
+    assert config.problem.target == PolynomialTarget.from_stiffness_range(120.0, 160.0, 0.0, 0.5)
+    assert config.problem.target.coefficients[1] == pytest.approx(20.0)
 
 
 @pytest.mark.parametrize(

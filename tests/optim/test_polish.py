@@ -9,7 +9,7 @@ import pytest
 from cfb_pin.errors import ConfigError
 from cfb_pin.model.design import TABLE_II
 from cfb_pin.model.objective import CONSTRAINT_NAMES, design_metrics
-from cfb_pin.model.problem import PROBLEM_PARAMETER_NAMES, Problem
+from cfb_pin.model.problem import PROBLEM_PARAMETER_NAMES, Fit, Problem
 from cfb_pin.optim.ga import GASettings, run_ga
 from cfb_pin.optim.polish import PolishSettings, polish, smooth_constraints
 
@@ -30,9 +30,12 @@ def test_smooth_rows_reduce_to_the_evaluator_margins(small_problem, small_evalua
     """max over each group of smooth rows is the evaluator's margin: one source of truth."""
     x = ca.SX.sym("x", 11)
     params = ca.SX.sym("p", len(PROBLEM_PARAMETER_NAMES))
-    _, margins, per_sample = design_metrics(x, ca.DM([0.9, 0, 0.1]), params, small_problem.workspace.flexions())
-    g, groups = smooth_constraints(x, params, per_sample)
+    reference = ca.DM(small_problem.reference())
+    flexions = small_problem.workspace.flexions()
+    _, margins, per_sample = design_metrics(x, ca.DM([0.9, 0, 0.1]), params, reference, flexions)
+    g, groups = smooth_constraints(x, params, per_sample, reference)
     rows = ca.Function("rows", [x, params], [g, margins])
+    banded = small_problem.replace(fit=Fit(torque_band=3.0))  # every margin, the band's too, has rows
     lower, upper = small_problem.bounds.as_arrays()
     designs = lower + (upper - lower) * np.random.default_rng(11).random((400, 11))
     batch = small_evaluator.evaluate(designs)
@@ -41,14 +44,15 @@ def test_smooth_rows_reduce_to_the_evaluator_margins(small_problem, small_evalua
     for design, installation_margin in zip(designs, batch["installation_closure"]):
         if installation_margin > 0:
             continue  # no installed pose: the dtheta = 0 crossing rows are not defined there
-        g_value, margin_value = (np.asarray(v).ravel() for v in rows(design, small_problem.parameters()))
+        g_value, margin_value = (np.asarray(v).ravel() for v in rows(design, banded.parameters()))
         for index, name in enumerate(CONSTRAINT_NAMES):
             np.testing.assert_allclose(
                 g_value[groups == index].max(), margin_value[index], rtol=1e-9, atol=1e-12, err_msg=name
             )
         checked += 1
     assert checked > 100
-    assert len(g_value) == 3 + 1 + 2 + 1 + 2 + 5 * small_problem.workspace.samples + 1
+    samples = small_problem.workspace.samples
+    assert len(g_value) == 3 + 1 + 2 + 1 + 2 + 5 * samples + 1 + 2 * samples  # ..., gear hole, band
 
 
 def test_polishing_a_ga_result_reduces_J_and_stays_feasible(small_problem, small_evaluator, ga_result):
