@@ -12,7 +12,7 @@ from ..errors import ConfigError
 from .design import DEFAULT_BOUNDS, Bounds
 from .geometry import DEAD_POINT_ANGLE
 from .mass_properties import Material
-from .target import PAPER_TARGET, PAPER_WORKSPACE, Target, Workspace
+from .target import PAPER_TARGET, PAPER_WORKSPACE, Target, Workspace, target_from_table
 
 __all__ = [
     "Weights",
@@ -271,3 +271,30 @@ class Problem:
             "bounds": self.bounds.to_dict(),
             "fit": dataclasses.asdict(self.fit),
         }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> Problem:
+        """The problem described by :meth:`to_dict` (plain data, e.g. a batch task or a results file).
+
+        Raises:
+            ConfigError: A section is missing or holds unknown keys or invalid values.
+        """
+        sections = {
+            "workspace": Workspace,
+            "material": Material,
+            "weights": Weights,
+            "scales": Scales,
+            "constraints": Constraints,
+            "penalty": Penalty,
+            "fit": Fit,
+        }
+        missing = [name for name in ("target", *sections, "bounds") if name not in data and name != "fit"]
+        if missing:
+            raise ConfigError(f"problem description lacks '{missing[0]}'", key=missing[0], value=None)
+        values = {"target": target_from_table(data["target"])}
+        for name, kind in sections.items():
+            try:
+                values[name] = kind(**data.get(name, {}))
+            except TypeError as exc:
+                raise ConfigError(f"problem.{name}: {exc}", key=name, value=data[name]) from exc
+        return cls(**values, bounds=Bounds.from_mapping(data["bounds"]))

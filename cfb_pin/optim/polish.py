@@ -32,7 +32,9 @@ __all__ = [
     "PolishSettings",
     "PolishAttempt",
     "PolishResult",
+    "NLP_METRICS",
     "smooth_constraints",
+    "bounded_nlp",
     "polish",
 ]
 
@@ -271,13 +273,23 @@ class PolishResult:
         }
 
 
+#: Metrics the bounded NLP (:func:`bounded_nlp`) minimizes or bounds, in the order of its ``c`` and ``b`` parameters.
+NLP_METRICS = ("E_T", "I_mean", "M", "d_G")
+
+
 @functools.lru_cache(maxsize=8)
-def _nlp(workspace: Workspace, settings: PolishSettings, band: bool = False, minimax: bool = False):
+def _nlp(
+    workspace: Workspace, settings: PolishSettings, band: bool = False, minimax: bool = False, bounded: bool = False
+):
     """IPOPT solver of one workspace; (weights, params, reference, lower bounds, box spans) are NLP parameters.
 
     With ``band`` the torque band's rows join the constraints. With ``minimax`` the torque term is an
     epigraph variable t >= |tau_B_j - tau_ref_j| / max|tau_ref| (2N more rows), the NLP's last variable,
     so the objective stays smooth; at the optimum t = e_max / max|tau_ref|, the GA's J_T.
+    With ``bounded`` (not with ``minimax``) the objective is J(weights) + sum_k c_k m_k and the rows
+    m_k / b_k - 1 <= 0 follow, m = NLP_METRICS, with (c, b) appended to the parameters; a bound row is
+    switched off by its upper bound (+inf). Returns (solver, constraint rows of (z, params, reference,
+    lower, span), smooth row groups, KKT function of (x, p, lam_g, lam_x) -> (stationarity, all rows)).
     """
     z = ca.SX.sym("z", N_PARAMETERS)
     weights = ca.SX.sym("weights", 3)
@@ -289,6 +301,7 @@ def _nlp(workspace: Workspace, settings: PolishSettings, band: bool = False, min
     metrics, _, per_sample = design_metrics(x, weights, params, reference, workspace.flexions(), full=False)
     g, groups = smooth_constraints(x, params, per_sample, reference if band else None)
     variables, objective, rows = z, metrics[METRIC_NAMES.index("J")], g
+    p = [weights, params, reference, lower, span]
     if minimax:
         t = ca.SX.sym("t")
         error = (per_sample[LEAN_SAMPLE_OUTPUTS.index("torque"), :].T - reference) / ca.mmax(ca.fabs(reference))
@@ -298,7 +311,11 @@ def _nlp(workspace: Workspace, settings: PolishSettings, band: bool = False, min
             + weights[1] * metrics[METRIC_NAMES.index("J_I")]
             + weights[2] * metrics[METRIC_NAMES.index("J_M")]
         )
-    nlp = {"x": variables, "p": ca.vertcat(weights, params, reference, lower, span), "f": objective, "g": rows}
+    elif bounded:
+        c, b = ca.SX.sym("c", len(NLP_METRICS)), ca.SX.sym("b", len(NLP_METRICS))
+        chosen = ca.vertcat(*[metrics[METRIC_NAMES.index(name)] for name in NLP_METRICS])
+        objective, rows, p = objective + ca.dot(c, chosen), ca.vertcat(g, chosen / b - 1), p + [c, b]
+    nlp = {"x": variables, "p": ca.vertcat(*p), "f": objective, "g": rows}
     options = {
         "print_time": False,
         "ipopt.print_level": 0,
@@ -310,9 +327,22 @@ def _nlp(workspace: Workspace, settings: PolishSettings, band: bool = False, min
         "ipopt.bound_relax_factor": 0.0,
         "ipopt.mu_strategy": "adaptive",
     }
-    solver = ca.nlpsol("cfb_polish", "ipopt", nlp, options)
+    solver = ca.nlpsol("cfb_bounded" if bounded else "cfb_polish", "ipopt", nlp, options)
     constraints = ca.Function("cfb_polish_g", [z, params, reference, lower, span], [g])
-    return solver, constraints, groups
+    lam_g, lam_x = ca.SX.sym("lam_g", rows.shape[0]), ca.SX.sym("lam_x", variables.shape[0])
+    stationarity = ca.gradient(objective, variables) + ca.jtimes(rows, variables, lam_g, True) + lam_x
+    kkt = ca.Function("cfb_kkt", [variables, nlp["p"], lam_g, lam_x], [stationarity, rows])
+    return solver, constraints, groups, kkt
+
+
+def bounded_nlp(workspace: Workspace, settings: PolishSettings | None = None, band: bool = False):
+    """The bounded variant of the polishing NLP (see :func:`_nlp`): (solver, constraints, groups, kkt).
+
+    Built once per process and workspace; the epsilon-constraint refinement (:mod:`cfb_pin.optim.epsilon`)
+    solves it with J's weights at zero, one metric in the objective and E_T (or another metric) bounded.
+    ``band``: the problem has a torque band (its rows join the constraints).
+    """
+    return _nlp(workspace, PolishSettings() if settings is None else settings, band, False, True)
 
 
 def _snap_to_bounds(z, settings, constraint_rows, evaluate_rows):
@@ -375,7 +405,7 @@ def polish(
             None,
         )
     minimax = problem.fit.norm == "minimax"
-    solver, constraints, groups = _nlp(problem.workspace, settings, problem.fit.torque_band is not None, minimax)
+    solver, constraints, groups, _ = _nlp(problem.workspace, settings, problem.fit.torque_band is not None, minimax)
     params, tau_ref = problem.parameters(), problem.reference()
     p = np.concatenate([w, params, tau_ref, lower, span])
     upper_z = np.where(span > 0, 1.0, 0.0)

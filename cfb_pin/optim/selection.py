@@ -24,6 +24,7 @@ __all__ = [
     "SelectionError",
     "Selection",
     "select_compromise",
+    "knee_point",
     "com_offsets",
     "DesignComparison",
     "compare_designs",
@@ -129,6 +130,34 @@ def select_compromise(candidates: Sequence[Mapping], settings: SelectionSettings
     scores[kept] = normalized[kept].mean(axis=1)
     index = int(np.flatnonzero(kept)[np.argmin(scores[kept])])
     return Selection(index=index, kept=kept, normalized=normalized, scores=scores, settings=settings)
+
+
+def knee_point(x, y) -> int:
+    """Index of the knee of a 2-D front: the point farthest from the chord joining its two ends.
+
+    Both coordinates are min-max normalised over the points first (pass log10(E_T) for a front spanning
+    decades of E_T); the ends are the points of least ``x`` and least ``y``. Ties go to the first point;
+    with fewer than three points (or coincident ends) the first point of least ``x`` is returned.
+
+    Args:
+        x, y: (n,) coordinates of the front's points, both minimized.
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if x.shape != y.shape or x.ndim != 1 or x.size == 0:
+        raise ConfigError(
+            f"knee_point needs two equal non-empty 1-D arrays, got {x.shape} and {y.shape}",
+            key="front",
+            value=(x.shape, y.shape),
+        )
+    u = (x - x.min()) / (np.ptp(x) if np.ptp(x) > 0 else 1.0)
+    v = (y - y.min()) / (np.ptp(y) if np.ptp(y) > 0 else 1.0)
+    a, b = int(np.argmin(u)), int(np.argmin(v))
+    chord = np.array([u[b] - u[a], v[b] - v[a]])
+    length = float(np.hypot(*chord))
+    if x.size < 3 or length == 0:
+        return a
+    distance = np.abs(chord[0] * (v - v[a]) - chord[1] * (u - u[a])) / length
+    return int(np.argmax(distance))
 
 
 def com_offsets(evaluation: Evaluation, density: float) -> np.ndarray:

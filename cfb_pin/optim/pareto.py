@@ -1,0 +1,410 @@
+"""The Pareto front of torque accuracy, inertia and mass: NSGA-II, then IPOPT epsilon-constraint refinement, merged.
+
+Stages (each resumable; files in ``folder/stages/``, written atomically as they finish)::
+
+    run.json                 fingerprint of the run (problem, settings, IPOPT settings, seed, version)
+    nsga.npz / nsga.json     NSGA-II checkpoint while it runs / its final population
+    anchor_E_T.json ...      torque-only anchor (min E_T) and, per front metric f, the lexicographic min-f design
+    eps_M_r0_07.json ...     epsilon-constraint point 7 of the E_T-M front, round 0 (NSGA-II starts) or
+                             round r >= 1 (warm starts from the neighbouring points of round r - 1)
+    weighted_0.json          J at given weights (default the paper's) minimized from the best candidates
+
+The eps grid of front f runs, evenly in log, from the torque-only optimum E_min to the E_T of the
+lexicographic min-f design. The merged front is the nondominated set (:func:`cfb_pin.optim.front.merge_front`)
+of every feasible NSGA-II design and every converged feasible refined point, each tagged with the stage
+that found it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..executor import ExecutorSettings, TaskFailure, run_tasks
+from ..io.atomic import json_ready, read_json, write_json_atomic
+from ..model.design import Design
+from ..model.evaluator import BatchEvaluator
+from ..model.objective import CONSTRAINT_NAMES, METRIC_NAMES
+from ..model.problem import PAPER_WEIGHTS, Problem
+from .epsilon import anchor_tasks, converged, epsilon_grid, grid_tasks, solve_task, weighted_tasks
+from .front import merge_front
+from .nsga import NSGAResult, run_nsga
+from .polish import PolishSettings, bounded_nlp
+
+__all__ = [
+    "STAGES_FOLDER",
+    "STAGE_PRIORITY",
+    "ParetoSettings",
+    "ParetoResult",
+    "ParetoInterrupted",
+    "pareto_fingerprint",
+    "run_pareto",
+    "coverage",
+]
+
+STAGES_FOLDER = "stages"
+#: Which of two duplicate points is kept (lower first), and who wins within the merge tolerance.
+STAGE_PRIORITY = {"epsilon": 0, "weighted": 0, "anchor": 1, "nsga": 2}
+_RUN_FILE = "run.json"
+
+
+def _positive_int(key, value, low=1):
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise ConfigError(f"pareto.{key} must be an integer >= {low}, got {value!r}", key=f"pareto.{key}", value=value)
+    return int(value)
+
+
+@dataclass(frozen=True)
+class ParetoSettings:
+    """Settings of ``optimize --pareto`` (the ``[pareto]`` table of the TOML file).
+
+    Attributes:
+        population: NSGA-II designs per generation.
+        generations: NSGA-II generations (the initial population counting as the first).
+        objectives: Metrics of the front: E_T, I_mean, M, and optionally d_G (then NSGA-III).
+        fronts: Metrics f of the 2-D fronts E_T-f refined by the epsilon-constraint method.
+        epsilon_points: Bounds on E_T per 2-D front (both anchors included).
+        sweeps: Rounds of warm starts from the neighbouring points after the first round.
+        nsga_starts: NSGA-II designs each epsilon point starts from (the lightest within the bound, the nearest).
+        relax: Relative slack of a lexicographic anchor's first objective.
+        merge_tolerance: Relative tolerance of the merge (solver noise does not remove a refined point).
+        hv_reference: Hypervolume reference point in the normalised space (see :mod:`cfb_pin.optim.front`).
+        weighted: Weight triples (w_T, w_I, w_M) whose J is minimized and added to the front.
+        checkpoint_every: NSGA-II generations between checkpoints.
+        workers: Local processes of the IPOPT batch (None: one per core; not part of the fingerprint).
+    """
+
+    population: int = 200
+    generations: int = 300
+    objectives: tuple = ("E_T", "I_mean", "M")
+    fronts: tuple = ("M", "I_mean")
+    epsilon_points: int = 24
+    sweeps: int = 1
+    nsga_starts: int = 2
+    relax: float = 1e-6
+    merge_tolerance: float = 1e-6
+    hv_reference: float = 1.1
+    weighted: tuple = ((0.9, 0.0, 0.1),)
+    checkpoint_every: int = 25
+    workers: int | None = None
+
+    def __post_init__(self):
+        for key, low in (("population", 8), ("generations", 1), ("epsilon_points", 2), ("checkpoint_every", 1)):
+            object.__setattr__(self, key, _positive_int(key, getattr(self, key), low))
+        for key in ("sweeps", "nsga_starts"):
+            object.__setattr__(self, key, _positive_int(key, getattr(self, key), 0))
+        objectives, fronts = tuple(self.objectives), tuple(self.fronts)
+        if objectives[:3] != ("E_T", "I_mean", "M") or objectives[3:] not in ((), ("d_G",)):
+            raise ConfigError(
+                f"pareto.objectives must be [E_T, I_mean, M] or [E_T, I_mean, M, d_G], got {list(objectives)}",
+                key="pareto.objectives",
+                value=list(objectives),
+            )
+        if not fronts or any(f not in objectives[1:] for f in fronts) or len(set(fronts)) != len(fronts):
+            raise ConfigError(
+                f"pareto.fronts must be distinct metrics among {list(objectives[1:])}, got {list(fronts)}",
+                key="pareto.fronts",
+                value=list(fronts),
+            )
+        for key, low, high in (("relax", 0.0, 0.1), ("merge_tolerance", 0.0, 0.1), ("hv_reference", 1.0, 10.0)):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not low < value <= high:
+                raise ConfigError(
+                    f"pareto.{key} must be a number in ({low:g}, {high:g}], got {value!r}",
+                    key=f"pareto.{key}",
+                    value=value,
+                )
+            object.__setattr__(self, key, float(value))
+        weighted = tuple(tuple(float(w) for w in triple) for triple in self.weighted)
+        from ..model.problem import Weights
+
+        for triple in weighted:
+            Weights.from_sequence(triple)  # raises a ConfigError naming the weights
+        if self.workers is not None:
+            _positive_int("workers", self.workers)
+        object.__setattr__(self, "objectives", objectives)
+        object.__setattr__(self, "fronts", fronts)
+        object.__setattr__(self, "weighted", weighted)
+
+    def to_dict(self) -> dict:
+        """JSON-ready settings."""
+        return json_ready(asdict(self))
+
+
+@dataclass(frozen=True)
+class ParetoResult:
+    """A finished Pareto run.
+
+    Attributes:
+        points: The merged front, sorted by E_T: one dict per point (``name``, ``stage``, ``front``, ``epsilon``,
+            ``design``, ``metrics`` with J at the paper's weights, ``margins``, ``ipopt`` or None).
+        objectives: The front's metrics.
+        nsga: The NSGA-II stage's final population.
+        records: Every refinement record by name (anchors, epsilon points of every round, weighted points).
+        grids: The eps bounds of each 2-D front, N mm.
+        failures: Refinement tasks that raised (name, error).
+        fingerprint: What determines the numbers.
+        computed: Refinement tasks computed by this call (the others were loaded from disk).
+        seconds: Wall time of this call, s.
+    """
+
+    points: tuple
+    objectives: tuple
+    nsga: NSGAResult
+    records: dict
+    grids: dict
+    failures: tuple
+    fingerprint: dict
+    computed: int
+    seconds: float = field(compare=False)
+
+
+class ParetoInterrupted(KeyboardInterrupt):
+    """The run was interrupted; every finished stage and point is on disk (``--resume`` continues)."""
+
+    def __init__(self, folder: Path):
+        super().__init__(
+            f"Pareto run interrupted; finished stages and points are kept in {folder}; "
+            f"run again with --resume to continue"
+        )
+        self.folder = folder
+
+
+def pareto_fingerprint(problem: Problem, settings: ParetoSettings, polish: PolishSettings, seed: int) -> dict:
+    """What determines the run's numbers (the worker count does not)."""
+    from .. import __version__
+
+    described = settings.to_dict()
+    described.pop("workers")
+    return json_ready(
+        {
+            "cfb_pin": __version__,
+            "problem": problem.to_dict(),
+            "pareto": described,
+            "polish": polish.to_dict(),
+            "seed": int(seed),
+        }
+    )
+
+
+class _Store:
+    """Stage files of one run: a record counts only if it carries the run's fingerprint hash."""
+
+    def __init__(self, folder: Path, fingerprint: dict, resume: bool):
+        self.folder = folder
+        self.digest = hashlib.sha256(json.dumps(fingerprint, sort_keys=True).encode()).hexdigest()[:16]
+        marker = folder / _RUN_FILE
+        if marker.exists() and not resume:
+            raise ConfigError(
+                f"{folder} already holds a Pareto run: pass --resume to continue it, or choose another output folder",
+                key="out",
+                value=str(folder),
+            )
+        if marker.exists() and read_json(marker) != fingerprint:
+            raise ConfigError(
+                f"{folder} holds a Pareto run with other settings; choose another output folder",
+                key="out",
+                value=str(folder),
+            )
+        write_json_atomic(marker, fingerprint)
+
+    def load(self, name: str):
+        try:
+            record = read_json(self.folder / f"{name}.json")
+        except (OSError, ValueError):
+            return None
+        return record if isinstance(record, dict) and record.get("fingerprint") == self.digest else None
+
+    def save(self, name: str, record: dict) -> None:
+        write_json_atomic(self.folder / f"{name}.json", {**record, "fingerprint": self.digest})
+
+
+def _batch(store: _Store, tasks: list, executor: ExecutorSettings, failures: list, progress: bool, label: str):
+    """Run the tasks not yet on disk through the executor, saving each record as it finishes."""
+    records = {task["name"]: store.load(task["name"]) for task in tasks}
+    pending = [task for task in tasks if records[task["name"]] is None]
+
+    def finished(index, result):
+        name = pending[index]["name"]
+        if isinstance(result, TaskFailure):
+            failures.append({"name": name, "error": result.error})
+        else:
+            store.save(name, result)
+            records[name] = result
+
+    run_tasks(solve_task, pending, executor, on_result=finished, label=label, progress=progress)
+    return {name: record for name, record in records.items() if record is not None}, len(pending)
+
+
+def _refine(problem, settings, polish, nsga, store, executor, progress):
+    """Anchors, epsilon rounds and weighted points; returns (records, grids, failures, computed)."""
+    failures, computed = [], 0
+    tasks = anchor_tasks(problem, polish, settings, nsga)
+    anchors, n = _batch(store, tasks, executor, failures, progress, "anchors")
+    computed += n
+    anchors = {task["meta"]["front"]: anchors.get(task["name"]) for task in tasks}
+    if not all(converged(a) for a in anchors.values()):
+        bad = [name for name, a in anchors.items() if not converged(a)]
+        raise ConfigError(
+            f"IPOPT found no converged feasible anchor for {', '.join(bad)}; raise polish.max_iterations "
+            f"or the NSGA-II budget",
+            key="pareto",
+            value=bad,
+        )
+    low = anchors["E_T"]["values"]["E_T"] * (1.0 + settings.relax)
+    grids = {
+        f: epsilon_grid(low, max(low, anchors[f]["values"]["E_T"]), settings.epsilon_points).tolist()
+        for f in settings.fronts
+    }
+    records = {f"anchor_{name}": a for name, a in anchors.items()}
+    best: dict = {}
+    for round_index in range(settings.sweeps + 1):
+        tasks = grid_tasks(problem, polish, settings, nsga, anchors, grids, best, round_index)
+        done, n = _batch(store, tasks, executor, failures, progress, f"epsilon round {round_index}")
+        computed += n
+        records.update(done)
+        for record in done.values():
+            key = (record["meta"]["front"], record["meta"]["index"])
+            if converged(record) and (not converged(best.get(key)) or record["value"] < best[key]["value"]):
+                best[key] = record
+    candidates = [r for r in records.values() if converged(r)]
+    candidates += [{"x": x} for x in nsga.X[nsga.feasible]]
+    with BatchEvaluator(problem, threads=1) as evaluator:
+        tasks = weighted_tasks(problem, polish, settings, candidates, evaluator)
+    done, n = _batch(store, tasks, executor, failures, progress, "weighted")
+    records.update(done)
+    return records, grids, best, failures, computed + n
+
+
+def _points(problem, settings, nsga, records, best):
+    """Every candidate evaluated at the paper's weights, merged into the front."""
+    kept_eps = {record["name"] for record in best.values()}
+    rows = [(f"nsga_{i:03d}", "nsga", None, None, x, None) for i, x in enumerate(nsga.X) if nsga.feasible[i]]
+    for name, record in sorted(records.items()):
+        stage = record["meta"]["stage"]
+        if not converged(record) or (stage == "epsilon" and name not in kept_eps):
+            continue
+        epsilon = record["bounds"].get("E_T") if stage == "epsilon" else None
+        rows.append((name, stage, record["meta"].get("front"), epsilon, np.asarray(record["x"]), record))
+    X = np.array([row[4] for row in rows])
+    with BatchEvaluator(problem, threads=1) as evaluator:
+        result = evaluator.evaluate(X, np.array(PAPER_WEIGHTS.as_tuple()), check_bounds=False)
+    feasible = np.asarray(result["feasible"], dtype=bool)
+    F = np.column_stack([result[name] for name in settings.objectives])
+    F[~feasible] = np.nan
+    priority = [STAGE_PRIORITY[row[1]] for row in rows]
+    points = []
+    for i in merge_front(F, priority, settings.merge_tolerance):
+        name, stage, front, epsilon, x, record = rows[i]
+        metrics = {n: float(result.metrics[i, k]) for k, n in enumerate(METRIC_NAMES)}
+        metrics["feasible"] = bool(metrics["feasible"])
+        ipopt = (
+            None
+            if record is None
+            else {
+                k: record[k]
+                for k in ("status", "iterations", "kkt_residual", "kkt", "max_constraint", "objective", "bounds")
+            }
+        )
+        points.append(
+            {
+                "name": name,
+                "stage": stage,
+                "front": front,
+                "epsilon": epsilon,
+                "design": Design.from_array(x).to_dict(),
+                "metrics": metrics,
+                "margins": {n: float(result.margins[i, k]) for k, n in enumerate(CONSTRAINT_NAMES)},
+                "ipopt": ipopt,
+            }
+        )
+    return tuple(points)
+
+
+def run_pareto(
+    problem: Problem,
+    folder,
+    *,
+    settings: ParetoSettings | None = None,
+    polish_settings: PolishSettings | None = None,
+    seed: int = 0,
+    resume: bool = False,
+    progress: bool = False,
+) -> ParetoResult:
+    """Compute the front: NSGA-II, anchors, epsilon-constraint rounds, weighted points, merge.
+
+    Args:
+        problem: The design problem (its weights are not used: J is reported at the paper's weights).
+        folder: Results folder; the stage files go to ``folder/stages/``.
+        settings: Budget and options (default: :class:`ParetoSettings`).
+        polish_settings: IPOPT settings of the refinement (tolerances, iterations, margin).
+        seed: Seed of NSGA-II.
+        resume: Continue a run already in ``folder`` (same fingerprint required).
+        progress: Progress bars.
+
+    Raises:
+        ConfigError: The folder holds another run (or a run and ``resume`` is False), or no anchor converged.
+        ParetoInterrupted: On Ctrl-C; finished stages and points stay on disk.
+    """
+    settings = ParetoSettings() if settings is None else settings
+    polish = PolishSettings() if polish_settings is None else polish_settings
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ConfigError(f"seed must be a non-negative integer, got {seed!r}", key="seed", value=seed)
+    start = time.perf_counter()
+    folder = Path(folder)
+    fingerprint = pareto_fingerprint(problem, settings, polish, seed)
+    store = _Store(folder / STAGES_FOLDER, fingerprint, resume)
+    executor = ExecutorSettings(workers=settings.workers)
+    try:
+        stored = store.load("nsga")
+        if stored is not None:
+            nsga = NSGAResult.from_dict(stored)
+        else:
+            with BatchEvaluator(problem) as evaluator:
+                nsga = run_nsga(
+                    problem,
+                    settings.objectives,
+                    population=settings.population,
+                    generations=settings.generations,
+                    seed=int(seed),
+                    evaluator=evaluator,
+                    checkpoint=store.folder / "nsga.npz",
+                    checkpoint_every=settings.checkpoint_every,
+                    fingerprint=store.digest,
+                    progress=progress,
+                )
+            store.save("nsga", nsga.to_dict())
+        bounded_nlp(problem.workspace, polish, problem.fit.torque_band is not None)  # inherited by forked workers
+        records, grids, best, failures, computed = _refine(problem, settings, polish, nsga, store, executor, progress)
+    except KeyboardInterrupt:
+        raise ParetoInterrupted(store.folder) from None
+    points = _points(problem, settings, nsga, records, best)
+    return ParetoResult(
+        points=points,
+        objectives=settings.objectives,
+        nsga=nsga,
+        records=records,
+        grids=grids,
+        failures=tuple(failures),
+        fingerprint=fingerprint,
+        computed=computed,
+        seconds=time.perf_counter() - start,
+    )
+
+
+def coverage(points) -> dict:
+    """E_T range of a front and its largest gap in decades (sorted log10 E_T differences)."""
+    E = np.sort(np.array([p["metrics"]["E_T"] for p in points]))
+    gaps = np.diff(np.log10(E))
+    return {
+        "E_T_min": float(E[0]),
+        "E_T_max": float(E[-1]),
+        "largest_gap_decades": float(gaps.max()) if gaps.size else math.inf,
+    }

@@ -1,0 +1,116 @@
+"""The Pareto run on a small budget: the properties issue 11 asks of the front, and resuming."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import cfb_pin.optim.pareto as pareto_module
+from cfb_pin.errors import ConfigError
+from cfb_pin.model.evaluator import evaluate
+from cfb_pin.model.problem import PAPER_WEIGHTS
+from cfb_pin.optim.front import dominates
+from cfb_pin.optim.ga import GASettings
+from cfb_pin.optim.pareto import ParetoInterrupted, ParetoSettings, coverage, run_pareto
+from cfb_pin.optim.polish import PolishSettings
+from cfb_pin.optim.protocol import run_protocol, torque_only_problem
+
+SMALL = ParetoSettings(population=40, generations=25, epsilon_points=17, fronts=("M",), sweeps=1, workers=2)
+TINY = ParetoSettings(population=16, generations=5, epsilon_points=3, fronts=("M",), sweeps=0, workers=1)
+
+
+@pytest.fixture(scope="module")
+def run(small_problem, tmp_path_factory):
+    return run_pareto(small_problem, tmp_path_factory.mktemp("pareto"), settings=SMALL, seed=0)
+
+
+def _objectives(point, names=("E_T", "I_mean", "M")):
+    return np.array([point["metrics"][n] for n in names])
+
+
+def test_every_point_is_feasible_and_none_dominates_another(run, small_problem):
+    assert len(run.points) >= SMALL.epsilon_points
+    for point in run.points:
+        again = evaluate(np.array(list(point["design"].values())), small_problem.replace(weights=PAPER_WEIGHTS))
+        assert again.feasible and all(v <= 0 for v in again.margins.values())
+        assert again.E_T == pytest.approx(point["metrics"]["E_T"], rel=1e-9)
+        assert again.J == pytest.approx(point["metrics"]["J"], rel=1e-9)
+    F = [_objectives(p) for p in run.points]
+    assert not any(dominates(a, b) for a in F for b in F)
+    assert len({tuple(f) for f in F}) == len(F)
+
+
+def test_front_beats_the_compromise_and_reaches_the_torque_only_design(run, small_problem):
+    quick = GASettings.quick()
+    compromise = run_protocol(
+        small_problem, weights=PAPER_WEIGHTS, ga_settings=quick, polish_settings=PolishSettings(starts=1), seed=0
+    )
+    assert min(p["metrics"]["J"] for p in run.points) <= compromise.metrics["J"] + 1e-12
+    torque_only = run_protocol(
+        torque_only_problem(small_problem), ga_settings=quick, polish_settings=PolishSettings(starts=1), seed=0
+    )
+    assert min(p["metrics"]["E_T"] for p in run.points) <= 1.01 * torque_only.metrics["E_T"]
+
+
+def test_front_covers_E_T_to_the_lightest_design_without_large_gaps(run):
+    lightest = run.records["anchor_M"]
+    span = coverage(run.points)
+    assert span["E_T_max"] >= lightest["values"]["E_T"] * (1 - 1e-6)
+    assert min(p["metrics"]["M"] for p in run.points) <= lightest["values"]["M"] * (1 + 1e-6)
+    assert span["largest_gap_decades"] <= 0.15
+
+
+def test_epsilon_points_are_converged_kkt_points_no_nsga_design_beats(run):
+    eps = [p for p in run.points if p["stage"] == "epsilon"]
+    assert len(eps) >= SMALL.epsilon_points - 2
+    nsga = run.nsga
+    E, M = nsga.values[nsga.feasible, 0], nsga.values[nsga.feasible, 2]
+    for point in eps:
+        ipopt = point["ipopt"]
+        assert ipopt["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+        assert ipopt["kkt_residual"] < 1e-6
+        e, m = point["metrics"]["E_T"], point["metrics"]["M"]
+        assert e <= point["epsilon"] * (1 + 1e-9)
+        tol = 1e-6
+        assert not np.any((E <= e * (1 - tol)) & (M <= m * (1 - tol)))
+        assert not np.any((E <= e) & (M < m - tol * m))
+
+
+def test_resume_recomputes_nothing_and_an_interrupt_keeps_finished_points(small_problem, tmp_path, monkeypatch):
+    reference = run_pareto(small_problem, tmp_path / "a", settings=TINY, seed=1)
+    again = run_pareto(small_problem, tmp_path / "a", settings=TINY, seed=1, resume=True)
+    assert again.computed == 0 and again.points == reference.points
+    with pytest.raises(ConfigError, match="--resume"):
+        run_pareto(small_problem, tmp_path / "a", settings=TINY, seed=1)
+    with pytest.raises(ConfigError, match="other settings"):
+        run_pareto(small_problem, tmp_path / "a", settings=TINY, seed=2, resume=True)
+
+    calls, real = [0], pareto_module.solve_task
+
+    def interrupted(task):
+        calls[0] += 1
+        if calls[0] == 3:
+            raise KeyboardInterrupt
+        return real(task)
+
+    monkeypatch.setattr(pareto_module, "solve_task", interrupted)
+    with pytest.raises(ParetoInterrupted):
+        run_pareto(small_problem, tmp_path / "b", settings=TINY, seed=1)
+    monkeypatch.setattr(pareto_module, "solve_task", real)
+    resumed = run_pareto(small_problem, tmp_path / "b", settings=TINY, seed=1, resume=True)
+    assert resumed.computed == reference.computed - 2
+    assert resumed.points == reference.points
+
+
+def test_settings_are_checked():
+    for bad in (
+        dict(population=2),
+        dict(objectives=("E_T", "M")),
+        dict(fronts=("d_G",)),
+        dict(relax=0.0),
+        dict(weighted=((0.5, 0.5, 0.5),)),
+        dict(sweeps=-1),
+    ):
+        with pytest.raises(ConfigError):
+            ParetoSettings(**bad)
+    assert ParetoSettings(objectives=["E_T", "I_mean", "M", "d_G"], fronts=["d_G"]).fronts == ("d_G",)
