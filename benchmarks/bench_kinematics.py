@@ -17,7 +17,8 @@ import numpy as np
 from cfb_pin.description.urdf import actuator_urdf, branch_urdf
 from cfb_pin.model.design import TABLE_II
 from cfb_pin.model.geometry import installation, pose
-from cfb_pin.multibody.loader import frame_position, load_model, mass_properties, solve_closure, sweep_branch
+from cfb_pin.multibody.loader import frame_position, load_model, solve_closure, sweep_branch
+from cfb_pin.multibody.mass import mass_properties
 from cfb_pin.units import m_to_mm
 
 

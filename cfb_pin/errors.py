@@ -8,6 +8,8 @@ __all__ = [
     "ConfigError",
     "DataFileError",
     "UrdfError",
+    "NumericalError",
+    "ClosureError",
     "OptionalDependencyError",
     "FolderError",
     "FolderLockedError",
@@ -76,6 +78,26 @@ class UrdfError(CfbPinError, ValueError):
     def __init__(self, message: str, element: str | None = None):
         super().__init__(message)
         self.element = element
+
+
+class NumericalError(CfbPinError, RuntimeError):
+    """A numerical method failed on valid input (no convergence, a singular system).
+
+    Attributes:
+        residual: The residual it reached (units of the method), if known.
+        tolerance: The tolerance it was asked for, if any.
+        iterations: Iterations taken, if iterative.
+    """
+
+    def __init__(self, message: str, residual: float | None = None, tolerance: float | None = None, iterations=None):
+        super().__init__(message)
+        self.residual = residual
+        self.tolerance = tolerance
+        self.iterations = iterations
+
+
+class ClosureError(NumericalError):
+    """Newton's method did not close the loops (far seed, dead point or unreachable held coordinates)."""
 
 
 class OptionalDependencyError(CfbPinError, ImportError):

@@ -146,7 +146,8 @@ def _check(paths: list[Path]) -> list[str]:
     import pinocchio as pin
     import yourdfpy
 
-    from ..multibody.loader import degrees_of_freedom, load_model, mass_properties, solve_closure
+    from ..multibody.loader import degrees_of_freedom, load_model, solve_closure
+    from ..multibody.mass import mass_properties
 
     lines = []
     for path in paths:

@@ -20,7 +20,7 @@ from ..errors import CfbPinError, ConfigError
 from ..io.design_file import load_design
 from ..model.conditions import PAPER_RESPONSES, conditions_from_specs, default_conditions
 from ..model.target import Workspace
-from ..multibody.system import DEFAULT_TIME_STEP, SimulationSettings
+from ..multibody.integrate import DEFAULT_TIME_STEP, SimulationSettings
 from ..plots import plot_diagnostics, plot_responses, plot_sweep, save_figure
 from ..validation.checks import PAPER_SWEEP_RMSE, validate_design
 

@@ -1,14 +1,14 @@
 """Multibody validation runs of a design: the actuator conditions, the branch's quasi-static sweep, the energy check.
 
-Builds the package's own URDFs (:mod:`cfb_pin.description.urdf`), reads them with :mod:`cfb_pin.multibody.loader`
-and runs them through the Pinocchio engine of :mod:`cfb_pin.multibody.system`. The closed-form torque model
+Runs the systems of :mod:`cfb_pin.validation.models` through the Pinocchio engine
+(:mod:`cfb_pin.multibody.integrate`, :mod:`cfb_pin.multibody.system`). The closed-form torque model
 (:mod:`cfb_pin.model.antagonistic`) enters only as the reference the results are compared with.
 
 Defaults (all parameters): carriers prescribed exactly (rheonomic constraints); output inertia and damping
 from the actuator file (:class:`cfb_pin.description.urdf.ActuatorLayout`: an aluminium output disc of radius l4 / 2 and
 thickness t, Oldham discs of radius b / 2, output damping 5e-4 N m s/rad, i.e. a damping ratio of ~0.08 for
 the Table II design, whose output sees ~7.5e-5 kg m^2 in all); no gravity (the actuator lies in a
-horizontal plane); RK4 with the step :data:`cfb_pin.multibody.system.DEFAULT_TIME_STEP` (5e-4 s) and projection.
+horizontal plane); RK4 with the step :data:`cfb_pin.multibody.integrate.DEFAULT_TIME_STEP` (5e-4 s) and projection.
 Simulation quantities are SI; reports give angles in rad and torques in N mm.
 """
 
@@ -18,17 +18,24 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
-from ..description.urdf import ACTUATOR_BRANCH_PREFIXES, ActuatorLayout, actuator_urdf, branch_urdf
+from ..description.urdf import ActuatorLayout
 from ..errors import ConfigError
-from ..model.antagonistic import branch_curve, equilibrium, output_stiffness, reference_response
+from ..model.antagonistic import branch_curve, reference_response
 from ..model.conditions import PAPER_RESPONSES, Condition, Constant, default_conditions
 from ..model.design import Design
 from ..model.target import PAPER_TARGET, PAPER_WORKSPACE, Target, Workspace
-from ..multibody.loader import LoopModel, load_model, solve_branch, solve_closure
-from ..multibody.system import ConstrainedSystem, LinearSpring, SimulationResult, SimulationSettings, simulate
+from ..multibody.integrate import SimulationResult, SimulationSettings, simulate
 from ..units import nm_to_nmm, nmm_to_nm
+from .models import (
+    CARRIER_JOINTS,
+    OUTPUT_JOINT,
+    ActuatorModel,
+    OutputDynamics,
+    actuator_model,
+    branch_model,
+    output_dynamics,
+)
 
 __all__ = [
     "CARRIER_JOINTS",
@@ -36,10 +43,6 @@ __all__ = [
     "PAPER_SWEEP_RMSE",
     "ActuatorModel",
     "actuator_model",
-    "BranchModel",
-    "branch_model",
-    "OutputDynamics",
-    "output_dynamics",
     "ConditionReport",
     "run_condition",
     "simulate_condition",
@@ -53,130 +56,8 @@ __all__ = [
     "validate_design",
 ]
 
-#: Joints of the carriers (prescribed) and of the output (free), as named by :mod:`cfb_pin.description.urdf`.
-CARRIER_JOINTS = ("carrier_1", "carrier_2")
-OUTPUT_JOINT = "output"
 #: The paper's RMSE of the ADAMS post-processed torque curve to the target, N mm (its compromise design).
 PAPER_SWEEP_RMSE = 2.57
-
-
-def _springs(loop_model: LoopModel) -> tuple[LinearSpring, ...]:
-    return tuple(LinearSpring(s.name, s.frame1, s.frame2, s.stiffness, s.rest_length) for s in loop_model.springs)
-
-
-@dataclass(frozen=True)
-class ActuatorModel:
-    """The antagonistic actuator as a constrained Pinocchio system.
-
-    Attributes:
-        design: The branch design.
-        layout: Output, Oldham and damping choices of the file.
-        loop_model: The URDF read into Pinocchio (tree + loop constraints + springs).
-        system: The constrained system used for dynamics (damping from the file unless overridden).
-    """
-
-    design: Design
-    layout: ActuatorLayout
-    loop_model: LoopModel
-    system: ConstrainedSystem
-
-    def flexions(self, q) -> tuple[float, float]:
-        """(d1, d2): each four-bar's flexion (input + coupler joint coordinates) at q, rad."""
-        out = []
-        for prefix in ACTUATOR_BRANCH_PREFIXES:
-            bar = self.loop_model.four_bar(f"{prefix}hinge_Q")
-            out.append(
-                float(q[self.loop_model.q_index(bar.input_joint)] + q[self.loop_model.q_index(bar.coupler_joint)])
-            )
-        return out[0], out[1]
-
-    def joint_value(self, q, joint: str) -> float:
-        """Coordinate of a one-dof joint, rad or m."""
-        return float(q[self.loop_model.q_index(joint)])
-
-    def closed_configuration(self, u1: float, u2: float, q_out: float) -> np.ndarray:
-        """The closed configuration with carriers at (u1, u2) and output at q_out, rad."""
-        return solve_closure(
-            self.loop_model, None, fixed={CARRIER_JOINTS[0]: u1, CARRIER_JOINTS[1]: u2, OUTPUT_JOINT: q_out}
-        ).q
-
-
-def actuator_model(design: Design, layout: ActuatorLayout | None = None, *, damping=None) -> ActuatorModel:
-    """Build the actuator system of ``design``.
-
-    Args:
-        design: The branch design.
-        layout: Actuator file choices (default :class:`ActuatorLayout`, whose output_damping is the
-            output joint's viscous damping, N m s/rad).
-        damping: Override of the per-dof damping, (nv,) or one value for all dofs, N m s/rad (e.g. 0.0 for
-            energy checks).
-    """
-    layout = ActuatorLayout() if layout is None else layout
-    loop_model = load_model(actuator_urdf(design, layout=layout))
-    system = ConstrainedSystem(loop_model.model, loop_model.constraint_models, _springs(loop_model), damping=damping)
-    return ActuatorModel(design=design, layout=layout, loop_model=loop_model, system=system)
-
-
-@dataclass(frozen=True)
-class OutputDynamics:
-    """The output's linearised dynamics with the carriers held, from the multibody model.
-
-    Attributes:
-        u1, u2: Carrier angles, rad.
-        q: Output angle it is linearised about, rad.
-        inertia: Effective inertia of everything that moves when q moves (output disc, Oldham parts and the
-            branch links, through the closures), n^T M n with n the constraint null space scaled to dq = 1,
-            kg m^2.
-        stiffness: dtau/dq of the multibody holding torque on the output (constraint statics), N mm/rad.
-        analytic_stiffness: K_q = K_B(d1) + K_B(d2) of the closed-form model, N mm/rad (reference).
-        damping: n^T C n, N m s/rad.
-        natural_frequency: sqrt(K / I) / (2 pi), Hz.
-        damping_ratio: c / (2 sqrt(K I)).
-    """
-
-    u1: float
-    u2: float
-    q: float
-    inertia: float
-    stiffness: float
-    analytic_stiffness: float
-    damping: float
-    natural_frequency: float
-    damping_ratio: float
-
-
-def output_dynamics(actuator: ActuatorModel, u1: float, u2: float, q_out: float | None = None) -> OutputDynamics:
-    """Linearise the output about (u1, u2, q_out) with the carriers held (default q_out: the reference equilibrium)."""
-    system = actuator.system
-    q_out = float(equilibrium(actuator.design, u1, u2)) if q_out is None else float(q_out)
-    out = system.velocity_index(OUTPUT_JOINT)
-    direction = np.zeros(system.model.nv)
-    direction[out] = 1.0
-
-    def holding(angle):
-        q = actuator.closed_configuration(u1, u2, angle)
-        return system.holding_force(q, direction, held=CARRIER_JOINTS).holding_force
-
-    h = 1e-5
-    stiffness = (holding(q_out + h) - holding(q_out - h)) / (2 * h)  # N m/rad
-    q = actuator.closed_configuration(u1, u2, q_out)
-    n = system.null_space(q, CARRIER_JOINTS)[:, 0]
-    n = n / n[out]
-    mass = pin.crba(system.model, system.data, q)
-    mass = np.triu(mass) + np.triu(mass, 1).T
-    inertia = float(n @ mass @ n)
-    damping = float(n @ (system.damping * n))
-    return OutputDynamics(
-        u1=float(u1),
-        u2=float(u2),
-        q=q_out,
-        inertia=inertia,
-        stiffness=nm_to_nmm(stiffness),
-        analytic_stiffness=float(output_stiffness(actuator.design, u1, u2, q_out)),
-        damping=damping,
-        natural_frequency=math.sqrt(stiffness / inertia) / (2 * math.pi),
-        damping_ratio=damping / (2 * math.sqrt(stiffness * inertia)),
-    )
 
 
 @dataclass(frozen=True)
@@ -319,7 +200,7 @@ def simulate_condition(
     result = run_condition(actuator, condition, settings)
     lm = actuator.loop_model
     qi = {name: lm.q_index(name) for name in CARRIER_JOINTS + (OUTPUT_JOINT,)}
-    vi_out = actuator.system.velocity_index(OUTPUT_JOINT)
+    vi_out = actuator.system.v_index(OUTPUT_JOINT)
     u1 = result.q[:, qi[CARRIER_JOINTS[0]]]
     u2 = result.q[:, qi[CARRIER_JOINTS[1]]]
     q = result.q[:, qi[OUTPUT_JOINT]]
@@ -350,44 +231,6 @@ def simulate_condition(
         wall_time=result.wall_time,
         paper=(vars(PAPER_RESPONSES[condition.name]) if condition.name in PAPER_RESPONSES else None),
         dynamics=output_dynamics(actuator, float(u1[-1]), float(u2[-1]), float(reference.q[-1])),
-    )
-
-
-@dataclass(frozen=True)
-class BranchModel:
-    """One branch (ground link fixed) as a constrained Pinocchio system, for statics.
-
-    Attributes:
-        design: The design.
-        loop_model: The branch URDF read into Pinocchio.
-        system: The constrained system (springs from the file).
-    """
-
-    design: Design
-    loop_model: LoopModel
-    system: ConstrainedSystem
-
-    def flexion_gradient(self, q) -> np.ndarray:
-        """d(flexion)/dq: z rotation rate of the coupler frame relative to the ground frame (nv,)."""
-        bar = self.loop_model.four_bar(0)
-        model, data = self.system.model, self.system.data
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
-        rows = [
-            pin.getFrameJacobian(model, data, model.getFrameId(link), pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[5]
-            for link in (bar.coupler_link, bar.ground_link)
-        ]
-        return rows[0] - rows[1]
-
-
-def branch_model(design: Design, free_length_offset: float = 0.0) -> BranchModel:
-    """The branch system of ``design`` from :func:`cfb_pin.description.urdf.branch_urdf`.
-
-    ``free_length_offset`` (delta, mm) makes the file's spring rest length l0 + delta (MODEL.md s. 14).
-    """
-    loop_model = load_model(branch_urdf(design, free_length_offset=free_length_offset))
-    return BranchModel(
-        design, loop_model, ConstrainedSystem(loop_model.model, loop_model.constraint_models, _springs(loop_model))
     )
 
 
@@ -456,23 +299,20 @@ def quasi_static_sweep(
 ) -> SweepReport:
     """Holding torque of the branch over the workspace from constrained statics of the multibody model.
 
-    At each flexion the closure is solved (:func:`cfb_pin.multibody.loader.solve_branch`), the spring
-    force acts on its two frames, and the torque on the flexion coordinate that balances it follows from
+    At each flexion the closure is solved (:meth:`cfb_pin.multibody.closure.LoopClosure.sweep_flexion`), the
+    spring force acts on its two frames, and the torque on the flexion coordinate that balances it follows from
     dU/dq = J^T lam + tau d(flexion)/dq with the constraint Jacobian J (no closed-form formula).
     ``free_length_offset`` (delta, mm) sweeps an as-built part whose spring is preloaded (MODEL.md s. 14):
     the file's rest length and the analytic reference both use l0 + delta.
     """
-    branch = branch_model(design, free_length_offset)
+    system = branch_model(design, free_length_offset).system
     flexions = workspace.flexions()
     torque, null_torque, gaps = [], [], []
-    seed = None
-    for value in flexions:
-        solution = solve_branch(branch.loop_model, float(value), seed, tolerance=1e-14)
-        seed = solution.q
-        statics = branch.system.holding_force(solution.q, branch.flexion_gradient(solution.q))
+    for solution in system.sweep_flexion(flexions, tolerance=1e-14):
+        statics = system.holding_force(solution.q, system.flexion_row(0))
         torque.append(nm_to_nmm(statics.holding_force))
         null_torque.append(nm_to_nmm(statics.null_space_force))
-        gaps.append(branch.system.loop_gaps(solution.q)[0])
+        gaps.append(system.loop_gaps(solution.q)[0])
     torque, null_torque = np.array(torque), np.array(null_torque)
     analytic = branch_curve(design, float(free_length_offset)).torque(flexions)
     target_torque = target.torque(flexions)

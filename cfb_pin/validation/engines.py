@@ -23,8 +23,9 @@ from ..errors import ConfigError
 from ..model.antagonistic import reference_response
 from ..model.conditions import Condition, default_conditions
 from ..model.design import Design
-from ..multibody.system import SimulationSettings
-from .checks import CARRIER_JOINTS, ActuatorModel, actuator_model, simulate_condition
+from ..multibody.integrate import SimulationSettings
+from .checks import simulate_condition
+from .models import CARRIER_JOINTS, ActuatorModel, actuator_model
 
 __all__ = [
     "ENGINES",

@@ -20,7 +20,8 @@ from cfb_pin.description.tree import read_tree
 from cfb_pin.description.urdf import actuator_urdf, branch_urdf
 from cfb_pin.errors import UrdfError
 from cfb_pin.model.design import TABLE_II
-from cfb_pin.multibody.loader import load_model, mass_properties
+from cfb_pin.multibody.loader import load_model
+from cfb_pin.multibody.mass import mass_properties
 
 pytest.importorskip("pydrake", reason="Drake is optional (pip install 'cfb_pin[drake]')")
 

@@ -11,7 +11,8 @@ from cfb_pin.description.mjcf import MJCF_FILE, MjcfOptions, actuator_mjcf, writ
 from cfb_pin.description.urdf import ActuatorLayout, actuator_urdf
 from cfb_pin.errors import ConfigError
 from cfb_pin.model.design import TABLE_II, Design
-from cfb_pin.multibody.loader import frame_position, load_model, mass_properties, solve_closure
+from cfb_pin.multibody.loader import frame_position, load_model, solve_closure
+from cfb_pin.multibody.mass import mass_properties
 
 URDF_FOLDER = Path(__file__).resolve().parents[2] / "urdf"
 STATE = {"carrier_1": 0.62, "carrier_2": -0.25, "output": 0.21}

@@ -11,24 +11,23 @@ import pinocchio as pin
 import pytest
 
 from cfb_pin.description.urdf import ActuatorLayout, actuator_urdf, branch_urdf
-from cfb_pin.errors import UrdfError
+from cfb_pin.errors import ClosureError, ConfigError, UrdfError
 from cfb_pin.model.design import TABLE_II, Design
 from cfb_pin.model.geometry import installation, pose
 from cfb_pin.model.mass_properties import centre_of_mass, components, equivalent_inertia, total_mass
 from cfb_pin.multibody.loader import (
-    ClosureError,
     constraint_jacobian,
     constraint_residual,
     degrees_of_freedom,
     flexion,
     frame_position,
     load_model,
-    mass_properties,
     null_space,
     solve_branch,
     solve_closure,
     sweep_branch,
 )
+from cfb_pin.multibody.mass import mass_properties
 from cfb_pin.units import kg_to_g, kgm2_to_gmm2, m_to_mm
 
 FLEXIONS = np.linspace(0.0, 1.0, 200)  # the paper workspace
@@ -293,9 +292,9 @@ def test_unreachable_fixed_coordinates_raise_a_closure_error(branch):
 
 
 def test_fixing_an_unknown_joint_is_refused(actuator):
-    with pytest.raises(UrdfError, match="No joint 'carrier_3'"):
+    with pytest.raises(ConfigError, match="No joint 'carrier_3'"):
         solve_closure(actuator, fixed={"carrier_3": 0.1})
-    with pytest.raises(ValueError, match="13 finite numbers"):
+    with pytest.raises(ConfigError, match="13 finite numbers"):
         solve_closure(actuator, np.zeros(3))
 
 

@@ -9,8 +9,9 @@ from cfb_pin.description.mjcf import MjcfOptions
 from cfb_pin.errors import ConfigError, OptionalDependencyError
 from cfb_pin.model.conditions import Condition, Constant, default_conditions
 from cfb_pin.model.design import TABLE_II
-from cfb_pin.multibody.system import SimulationSettings
-from cfb_pin.validation.checks import actuator_model, simulate_condition
+from cfb_pin.multibody.integrate import SimulationSettings
+from cfb_pin.validation.checks import simulate_condition
+from cfb_pin.validation.models import actuator_model
 
 SKIP_REASON = "MuJoCo is optional (pip install 'cfb_pin[mujoco]'); it is not installed here"
 

@@ -12,7 +12,7 @@ from cfb_pin.description.urdf import ActuatorLayout
 from cfb_pin.errors import ConfigError
 from cfb_pin.model.conditions import CONDITION_NAMES, default_conditions
 from cfb_pin.model.design import TABLE_II
-from cfb_pin.multibody.system import SimulationSettings
+from cfb_pin.multibody.integrate import SimulationSettings
 from cfb_pin.validation.engines import (
     FINAL_Q_TOLERANCE,
     CrossEngineReport,
