@@ -56,7 +56,7 @@ def test_help_documents_every_option_with_units():
         "--quiet",
     ):
         assert option in text
-    for unit in ("N mm/rad", "N mm/rad^2", "rad", "dimensionless"):
+    for unit in ("N mm/rad", "N mm/rad^i", "rad", "dimensionless"):
         assert unit in text
 
 
