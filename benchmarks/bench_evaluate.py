@@ -1,7 +1,9 @@
-"""Designs per second of the batch evaluator (full objective and constraints), serial and threaded.
+"""Designs per second of the batch evaluator (full objective and constraints): before and after the SIMD code.
 
-Run: python benchmarks/bench_evaluate.py [--population 260] [--repeats 200]
-Prints the best-of-5 throughput for CasADi's virtual machine, compiled serial and compiled threaded.
+Run: python benchmarks/bench_evaluate.py [--population 260] [--repeats 100] [--rounds 7] [--fast]
+Every evaluator is timed in the same run, round-robin (so a busy machine slows them alike), and the
+best round counts: CasADi's virtual machine, CasADi's scalar library (the code before the SIMD path),
+the SIMD library (exact mode; ``--fast`` adds the fast mode), serial and on 2 threads.
 """
 
 from __future__ import annotations
@@ -17,22 +19,26 @@ from cfb_pin.model.evaluator import BatchEvaluator
 from cfb_pin.model.problem import Problem
 
 
-def throughput(evaluator: BatchEvaluator, population: np.ndarray, repeats: int) -> float:
-    """Best-of-5 designs per second over ``repeats`` evaluations of ``population``."""
-    evaluator.evaluate(population)  # warm-up: builds the map
-    best = float("inf")
-    for _ in range(5):
-        start = time.perf_counter()
-        for _ in range(repeats):
-            evaluator.evaluate(population)
-        best = min(best, (time.perf_counter() - start) / repeats)
-    return population.shape[0] / best
+def best_rates(evaluators: dict, population: np.ndarray, repeats: dict, rounds: int) -> dict:
+    """Best-of-``rounds`` designs per second of each evaluator, timed round-robin."""
+    best = dict.fromkeys(evaluators, float("inf"))
+    for evaluator in evaluators.values():
+        evaluator.evaluate(population)  # warm-up
+    for _ in range(rounds):
+        for label, evaluator in evaluators.items():
+            start = time.perf_counter()
+            for _ in range(repeats[label]):
+                evaluator.evaluate(population)
+            best[label] = min(best[label], (time.perf_counter() - start) / repeats[label])
+    return {label: population.shape[0] / seconds for label, seconds in best.items()}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--population", type=int, default=260, help="designs per evaluation (default 260)")
-    parser.add_argument("--repeats", type=int, default=200, help="evaluations per timing (default 200)")
+    parser.add_argument("--repeats", type=int, default=100, help="evaluations per timing (default 100)")
+    parser.add_argument("--rounds", type=int, default=7, help="timings per evaluator, best counts (default 7)")
+    parser.add_argument("--fast", action="store_true", help="also time the fast SIMD mode (one more compile)")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
 
@@ -42,19 +48,29 @@ def main() -> None:
     population = lower + (upper - lower) * rng.random((args.population, lower.size))
     print(
         f"cfb_pin batch evaluator: {args.population} random designs, {problem.workspace.samples} samples, "
-        f"full objective and constraints; {platform.processor() or platform.machine()}, "
-        f"{os.cpu_count()} cores"
+        f"full objective and constraints; {platform.processor() or platform.machine()}, {os.cpu_count()} cores"
     )
     start = time.perf_counter()
-    compiled = BatchEvaluator(problem, threads=1)
-    print(f"  build + compile (or load from cache): {time.perf_counter() - start:.1f} s")
-    rows = [
-        ("CasADi virtual machine, serial", BatchEvaluator(problem, compiled=False, threads=1), 5),
-        ("compiled, serial", compiled, args.repeats),
-        ("compiled, 2 threads", BatchEvaluator(problem, threads=2), args.repeats),
-    ]
-    for label, evaluator, repeats in rows:
-        print(f"  {label:34s} {throughput(evaluator, population, repeats):>10,.0f} designs/s")
+    simd = BatchEvaluator(problem, threads=1)
+    scalar = BatchEvaluator(problem, threads=1, simd=False)
+    print(f"  build + compile (or load from cache): {time.perf_counter() - start:.1f} s; SIMD code: {simd.backend}")
+    evaluators = {
+        "CasADi virtual machine, serial": BatchEvaluator(problem, compiled=False, threads=1),
+        "scalar library (before), serial": scalar,
+        "SIMD library (now), serial": simd,
+        "scalar library (before), 2 threads": BatchEvaluator(problem, threads=2, simd=False),
+        "SIMD library (now), 2 threads": BatchEvaluator(problem, threads=2),
+    }
+    if args.fast:
+        evaluators["SIMD fast mode, 2 threads"] = BatchEvaluator(problem, threads=2, exact=False)
+    repeats = {label: 2 if "virtual" in label else args.repeats for label in evaluators}
+    rates = best_rates(evaluators, population, repeats, args.rounds)
+    for label, rate in rates.items():
+        print(f"  {label:38s} {rate:>12,.0f} designs/s")
+    before, now = rates["scalar library (before), 2 threads"], rates["SIMD library (now), 2 threads"]
+    print(f"  SIMD / scalar on 2 threads: {now / before:.1f}x")
+    for evaluator in evaluators.values():
+        evaluator.close()
 
 
 if __name__ == "__main__":

@@ -1,11 +1,13 @@
 """Compile CasADi functions to shared libraries with the system C compiler, cached between runs.
 
-Each library holds the generated function and a small batch driver that evaluates it over the rows
-of a population (``<name>_batch``), called through ctypes (which releases the GIL, so threads run
-on all cores). The cache lives in ``$CFB_PIN_CACHE`` (default ``~/.cache/cfb_pin``), keyed by a hash
-of the generated C source, the package and CasADi versions, the compiler and its flags, so a changed
-model never loads stale code. Where no compiler works, callers fall back to CasADi's virtual
-machine with a :class:`CompilerWarning`.
+Two kinds of library evaluate a function over the rows of a population, both called through ctypes
+(which releases the GIL, so threads run on all cores): CasADi's scalar code with a small batch driver
+(``<name>_batch``, one row at a time), and the batch-major SIMD code of :mod:`cfb_pin.model._simd`
+(``<name>_simd``, a vector of rows at a time). The cache lives in ``$CFB_PIN_CACHE`` (default
+``~/.cache/cfb_pin``), keyed by a hash of the C source (which fixes the vector width), the package and
+CasADi versions, the compiler and its flags (which fix the instruction set), so a changed model never
+loads stale code. Where no compiler works, callers fall back to CasADi's virtual machine with a
+:class:`CompilerWarning`.
 """
 
 from __future__ import annotations
@@ -23,9 +25,20 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-__all__ = ["CompilerWarning", "CompiledFunction", "cache_dir", "compile_function", "find_compiler"]
+from ._simd import UnsupportedOperation, VectorTarget, simd_source, vector_target
+
+__all__ = [
+    "CompilerWarning",
+    "CompiledFunction",
+    "cache_dir",
+    "compile_function",
+    "compile_simd",
+    "find_compiler",
+]
 
 DEFAULT_FLAGS = ("-O3", "-fno-math-errno", "-fPIC", "-shared")
+#: Flags of the SIMD libraries, before those of the vector target (width and instruction set).
+SIMD_FLAGS = ("-O3", "-fno-math-errno", "-fPIC", "-shared")
 
 _DRIVER = r"""
 #include <stdlib.h>
@@ -75,19 +88,28 @@ def find_compiler() -> str | None:
 
 @dataclass(frozen=True)
 class CompiledFunction:
-    """A compiled CasADi function: the CasADi ``external`` and the ctypes batch driver.
+    """A compiled CasADi function and its batch entry point.
 
     Attributes:
-        function: ``casadi.external`` of the compiled code (same signature as the source function).
+        function: The CasADi function the library evaluates (for CasADi's scalar code, the
+            ``casadi.external`` of the library; for the SIMD code, the SX function it was generated from).
         library: Path of the shared library.
+        entry: Exported batch symbol (``<name>_batch`` or ``<name>_simd``).
+        width: Designs per vector (1: CasADi's scalar code, one row at a time).
+        isa: Instruction set of the vector code (``"scalar"`` for CasADi's code).
     """
 
     function: ca.Function
     library: Path
+    entry: str = ""
+    width: int = 1
+    isa: str = "scalar"
 
     def __post_init__(self):
+        if not self.entry:
+            object.__setattr__(self, "entry", f"{self.function.name()}_batch")
         handle = ctypes.CDLL(str(self.library))
-        batch = getattr(handle, f"{self.function.name()}_batch")
+        batch = getattr(handle, self.entry)
         batch.restype = ctypes.c_int
         batch.argtypes = [
             ctypes.c_longlong,
@@ -117,51 +139,93 @@ class CompiledFunction:
             raise RuntimeError(f"compiled batch evaluation of {self.function.name()} failed (status {status})")
 
 
+def _no_compiler_warning() -> None:
+    warnings.warn(
+        "No C compiler found (set $CC or install gcc); using CasADi's virtual machine, which is several times slower",
+        CompilerWarning,
+        stacklevel=3,
+    )
+
+
+def _build(name: str, source: str, flags, compiler: str, use_cache: bool) -> tuple[Path | None, str]:
+    """Compile ``source`` to a cached shared library: (path, "") or (None, the compiler's complaint).
+
+    The cache key hashes the source, the package and CasADi versions, the flags and the compiler.
+    """
+    from .._version import __version__
+
+    key = hashlib.sha256(f"{source}|{__version__}|{ca.__version__}|{' '.join(flags)}|{compiler}".encode()).hexdigest()
+    target = cache_dir() / f"{name}_{key[:20]}.so"
+    if use_cache and target.exists():
+        return target, ""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="cfb_pin_cg_") as tmp:
+        source_path = Path(tmp) / f"{name}.c"
+        source_path.write_text(source)
+        partial = target.with_name(f"{target.stem}.{os.getpid()}.tmp.so")
+        result = subprocess.run(
+            [compiler, *flags, str(source_path), "-o", str(partial), "-lm"], capture_output=True, text=True
+        )
+        if result.returncode != 0:
+            partial.unlink(missing_ok=True)
+            return None, result.stderr.strip()[:500]
+        os.replace(partial, target)  # atomic: concurrent processes never load a half-written file
+    return target, ""
+
+
 def compile_function(function: ca.Function, *, flags=DEFAULT_FLAGS, use_cache: bool = True) -> CompiledFunction | None:
-    """Compile ``function`` with its batch driver, or return None (with a :class:`CompilerWarning`).
+    """Compile CasADi's scalar code of ``function`` with its batch driver, or return None (with a warning).
 
     Args:
         function: A CasADi function with dense inputs/outputs and code generation support.
         flags: Compiler flags.
         use_cache: Reuse (and store) the shared library in :func:`cache_dir`.
     """
-    from .._version import __version__
-
     compiler = find_compiler()
     if compiler is None:
+        _no_compiler_warning()
+        return None
+    name = function.name()
+    generator = ca.CodeGenerator(f"{name}.c", {"with_header": False, "mex": False})
+    generator.add(function)
+    with tempfile.TemporaryDirectory(prefix="cfb_pin_cg_") as tmp:
+        source = Path(generator.generate(tmp + os.sep)).read_text()
+    source += _DRIVER.format(name=name, n_in=function.n_in(), n_out=function.n_out())
+    target, error = _build(name, source, tuple(flags), compiler, use_cache)
+    if target is None:
         warnings.warn(
-            "No C compiler found (set $CC or install gcc); using CasADi's virtual machine, which is "
-            "several times slower",
+            f"Compiling {name} with {compiler} failed ({error}); using CasADi's virtual machine",
             CompilerWarning,
             stacklevel=2,
         )
         return None
-    name = function.name()
-    with tempfile.TemporaryDirectory(prefix="cfb_pin_cg_") as tmp:
-        generator = ca.CodeGenerator(f"{name}.c", {"with_header": False, "mex": False})
-        generator.add(function)
-        source_path = Path(generator.generate(tmp + os.sep))
-        driver = _DRIVER.format(name=name, n_in=function.n_in(), n_out=function.n_out())
-        source = source_path.read_text() + driver
-        source_path.write_text(source)
-        key = hashlib.sha256(
-            f"{source}|{__version__}|{ca.__version__}|{' '.join(flags)}|{compiler}".encode()
-        ).hexdigest()[:20]
-        target = cache_dir() / f"{name}_{key}.so"
-        if not (use_cache and target.exists()):
-            target.parent.mkdir(parents=True, exist_ok=True)
-            partial = target.with_name(f"{target.stem}.{os.getpid()}.tmp.so")
-            result = subprocess.run(
-                [compiler, *flags, str(source_path), "-o", str(partial), "-lm"], capture_output=True, text=True
-            )
-            if result.returncode != 0:
-                warnings.warn(
-                    f"Compiling {name} with {compiler} failed ({result.stderr.strip()[:500]}); using "
-                    "CasADi's virtual machine",
-                    CompilerWarning,
-                    stacklevel=2,
-                )
-                partial.unlink(missing_ok=True)
-                return None
-            os.replace(partial, target)  # atomic: concurrent processes never load a half-written file
     return CompiledFunction(ca.external(name, str(target)), target)
+
+
+def compile_simd(
+    function: ca.Function, *, fast: bool = False, target: VectorTarget | None = None, use_cache: bool = True
+) -> CompiledFunction | None:
+    """Compile the batch-major SIMD code of an SX ``function`` (see :mod:`cfb_pin.model._simd`), or None.
+
+    None (no warning) when there is no compiler, the graph holds an operation without a vector
+    translation or the compiler rejects the vector code: the caller then uses :func:`compile_function`.
+
+    Args:
+        function: A CasADi SX function with dense inputs and outputs.
+        fast: Shared reciprocals and fused multiply-adds (equal to the scalar code to rounding only).
+        target: Vector width and instruction set (default: the widest this machine has).
+        use_cache: Reuse (and store) the shared library in :func:`cache_dir`.
+    """
+    compiler = find_compiler()
+    if compiler is None:
+        return None
+    target = vector_target(compiler) if target is None else target
+    try:
+        source = simd_source(function, target.width, fast=fast)
+    except UnsupportedOperation:
+        return None
+    flags = (*SIMD_FLAGS, *target.compile_flags(fast))
+    library, _ = _build(f"{function.name()}_simd{target.width}", source, flags, compiler, use_cache)
+    if library is None:
+        return None
+    return CompiledFunction(function, library, f"{function.name()}_simd", target.width, target.isa)

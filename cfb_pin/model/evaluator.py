@@ -196,15 +196,24 @@ def _offsets(values, n: int) -> np.ndarray:
 _COMPILED: dict[tuple, object] = {}
 
 
-def _compiled(function: ca.Function):
+def _compiled(function: ca.Function, simd: bool = True, exact: bool = True):
     """The compiled ``function``, built or loaded from the disk cache once per process (and compiler, cache folder).
 
-    Code generation and hashing alone take ~0.2 s for the 200-sample function; evaluators for new
-    targets on the same workspace then cost nothing.
+    The SIMD library where it builds (``simd``), else CasADi's scalar code. Code generation and
+    hashing alone take ~0.2 s for the 200-sample function; evaluators for new targets on the same
+    workspace then cost nothing.
     """
-    key = (function.name(), _codegen.find_compiler(), str(_codegen.cache_dir()))
+    key = (
+        function.name(),
+        _codegen.find_compiler(),
+        str(_codegen.cache_dir()),
+        simd,
+        exact,
+        os.environ.get("CFB_PIN_SIMD"),
+    )
     if key not in _COMPILED:
-        _COMPILED[key] = _codegen.compile_function(function)
+        vector = _codegen.compile_simd(function, fast=not exact) if simd else None
+        _COMPILED[key] = vector or _codegen.compile_function(function)
     return _COMPILED[key]
 
 
@@ -236,21 +245,33 @@ class BatchResult:
 class BatchEvaluator:
     """Evaluates (n, 11) populations with one compiled CasADi function applied to every row.
 
-    The compiled library's batch driver runs in ``threads`` worker threads (ctypes releases the GIL),
-    each on a contiguous block of rows. Without a compiler, CasADi's virtual machine is mapped over
-    the rows instead (same graph, slower).
+    The compiled code is the batch-major SIMD library (a vector of designs per operation, see
+    :mod:`cfb_pin.model._simd`) where the compiler builds it, else CasADi's scalar code. It runs in
+    ``threads`` worker threads (ctypes releases the GIL), each on a contiguous block of rows. Without
+    a compiler, CasADi's virtual machine is mapped over the rows instead (same graph, slower).
 
     Args:
         problem: The design problem (default: the paper problem).
         compiled: Compile to C with the system compiler (cached); False uses CasADi's VM.
         threads: Worker threads (default: the number of cores).
+        simd: Use the SIMD code where it builds (False: CasADi's scalar code).
+        exact: The SIMD code performs CasADi's scalar operations (bit-identical results); False
+            shares reciprocals and fuses multiply-adds, which is faster and equal to rounding only.
     """
 
-    def __init__(self, problem: Problem | None = None, *, compiled: bool = True, threads: int | None = None):
+    def __init__(
+        self,
+        problem: Problem | None = None,
+        *,
+        compiled: bool = True,
+        threads: int | None = None,
+        simd: bool = True,
+        exact: bool = True,
+    ):
         self.problem = Problem() if problem is None else problem
         self.threads = max(1, int(threads if threads is not None else (os.cpu_count() or 1)))
         base = design_function(self.problem.workspace)
-        self._compiled = _compiled(base) if compiled else None
+        self._compiled = _compiled(base, simd, exact) if compiled else None
         self.function = base if self._compiled is None else self._compiled.function
         self._inputs = problem_inputs(self.problem)
         self._maps: dict[int, ca.Function] = {}
@@ -266,12 +287,24 @@ class BatchEvaluator:
         """Path of the compiled shared library (None on CasADi's virtual machine); one per workspace."""
         return None if self._compiled is None else self._compiled.library
 
+    @property
+    def backend(self) -> str:
+        """What evaluates: ``"simd avx2 x4"`` (instruction set, designs per vector), ``"scalar"`` or ``"vm"``."""
+        if self._compiled is None:
+            return "vm"
+        if self._compiled.width == 1:
+            return "scalar"
+        return f"simd {self._compiled.isa} x{self._compiled.width}"
+
     def _run_compiled(self, inputs, metrics, margins):
         n = metrics.shape[0]
-        if self._pool is None or n < 2 * self.threads:
+        width = self._compiled.width
+        if self._pool is None or n < 2 * self.threads * width:
             self._compiled.batch(inputs, [metrics, margins])
             return
-        edges = np.linspace(0, n, self.threads + 1).astype(int)
+        # Blocks of whole vectors, so only the last block has a partly filled vector.
+        edges = np.minimum(np.round(np.linspace(0, n / width, self.threads + 1)).astype(int) * width, n)
+        edges[-1] = n
         blocks = [
             ([a[lo:hi] if a.ndim == 2 else a for a in inputs], [metrics[lo:hi], margins[lo:hi]])
             for lo, hi in zip(edges[:-1], edges[1:])
