@@ -1,4 +1,4 @@
-"""Command line: write the URDFs (branch, actuator) and the actuator MJCF of a design: ``python -m cfb_pin.export``."""
+"""Command line: write a design's robot descriptions (URDF, MJCF, Drake, USD, reduced): ``python -m cfb_pin.export``."""
 
 from __future__ import annotations
 
@@ -6,15 +6,20 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..description.drake import write_drake
 from ..description.mjcf import MjcfOptions, write_mjcf
+from ..description.reduced import write_reduced
 from ..description.urdf import ActuatorLayout, write_urdfs
+from ..description.usd import write_usd
 from ..errors import CfbPinError
-from ..io.design_file import load_design
 from ..model.mass_properties import ALUMINIUM_DENSITY, Material
+from ..stacks._source import load_source
 
 __all__ = ["build_parser", "export", "main"]
 
-FORMATS = ("urdf", "mjcf")
+FORMATS = ("urdf", "mjcf", "drake", "usd", "reduced")
+#: Written when no format is asked for.
+DEFAULT_FORMATS = ("urdf", "mjcf")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -24,24 +29,29 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m cfb_pin.export",
         description="Write cfb_cte.urdf (one CFB-CTE branch), vsa.urdf (the antagonistic actuator) and vsa.xml "
-        "(its MJCF) for a design. Files are in SI units (m, kg, kg m^2, N/m); the zero configuration "
-        "is the installed pose; loops are <loop_joint> elements (URDF) or equality constraints (MJCF).",
+        "(its MJCF) for a design, and on request the Drake files (cfb_cte.drake.urdf, vsa.drake.urdf: loops as "
+        "drake:ball_constraint, welds as fixed joints), the USD stage (vsa.usda, UsdPhysics) and the reduced "
+        "joint-level model (vsa_reduced.json / .csv). Files are in SI units (m, kg, kg m^2, N/m); the zero "
+        "configuration is the installed pose; loops are <loop_joint> elements (URDF) or equality constraints (MJCF).",
     )
     parser.add_argument(
         "design",
         nargs="?",
         default="table2",
-        help="design preset name (table2) or a design JSON file: {l1: mm, ..., rho_h: -} or any "
-        "object with a 'design' key holding that mapping, e.g. an optimizer results.json "
-        "(default: table2)",
+        help="design preset name (table2), a design JSON file: {l1: mm, ..., rho_h: -} or any "
+        "object with a 'design' key holding that mapping, e.g. an optimizer results.json, or an optimizer "
+        "results folder (its results.json; the material density recorded there is used) (default: table2)",
     )
     parser.add_argument("--out", default="urdf", type=Path, help="output folder, created if missing (default: urdf)")
     parser.add_argument(
         "--formats",
+        "--format",
         nargs="+",
         choices=FORMATS,
-        default=list(FORMATS),
-        help="which files to write: urdf (cfb_cte.urdf and vsa.urdf) and/or mjcf (vsa.xml) (default: both)",
+        default=list(DEFAULT_FORMATS),
+        help="which files to write, several allowed: urdf (cfb_cte.urdf, vsa.urdf), mjcf (vsa.xml), drake "
+        "(cfb_cte.drake.urdf, vsa.drake.urdf), usd (vsa.usda, needs usd-core), reduced (vsa_reduced.json, "
+        "vsa_reduced.csv) (default: urdf mjcf)",
     )
     layout = parser.add_argument_group("actuator layout (paper leaves these open; MODEL.md s. 10)")
     layout.add_argument(
@@ -90,9 +100,10 @@ def build_parser() -> argparse.ArgumentParser:
     layout.add_argument(
         "--density",
         type=float,
-        default=ALUMINIUM_DENSITY,
+        default=None,
         metavar="G_PER_MM3",
-        help="material density of links, gear, output and Oldham parts, g/mm^3 (default: aluminium %(default)s)",
+        help="material density of links, gear, output and Oldham parts, g/mm^3 (default: the results folder's, "
+        f"else aluminium {ALUMINIUM_DENSITY})",
     )
     mjcf = parser.add_argument_group("MJCF simulation settings")
     mjcf.add_argument(
@@ -128,13 +139,23 @@ def export(
     material: Material | None = None,
     options: MjcfOptions | None = None,
 ) -> list[Path]:
-    """Write the requested files for a design (preset name or design JSON path); return the paths written."""
-    design = load_design(design_spec)
+    """Write the requested files for a design (preset, design/results JSON or results folder); return the paths.
+
+    ``material`` None means the results folder's material if it records one, else aluminium.
+    """
+    source = load_source(design_spec)
+    design, material = source.design, source.material if material is None else material
     paths: list[Path] = []
     if "urdf" in formats:
         paths += write_urdfs(design, folder, layout=layout, material=material)
     if "mjcf" in formats:
         paths.append(write_mjcf(design, folder, layout=layout, material=material, options=options))
+    if "drake" in formats:
+        paths += write_drake(design, folder, layout=layout, material=material)
+    if "usd" in formats:
+        paths.append(write_usd(design, folder, layout=layout, material=material))
+    if "reduced" in formats:
+        paths += write_reduced(design, folder)
     return paths
 
 
@@ -148,10 +169,14 @@ def _check(paths: list[Path]) -> list[str]:
 
     from ..multibody.loader import degrees_of_freedom, load_model, solve_closure
     from ..multibody.mass import mass_properties
+    from ..stacks.check import describe
 
     lines = []
     for path in paths:
-        if path.suffix == ".urdf":
+        summary = describe(path)
+        if summary is not None:
+            lines.append(summary)
+        elif path.suffix == ".urdf":
             loop_model = load_model(path)
             valid = yourdfpy.URDF.load(io.StringIO(path.read_text()), load_meshes=False).validate()
             fixed = (
@@ -194,10 +219,15 @@ def main(argv=None) -> int:
             oldham_thickness=args.oldham_thickness,
             output_damping=args.output_damping,
         )
-        material = Material(args.density)
+        material = None if args.density is None else Material(args.density)
         options = MjcfOptions(timestep=args.timestep, carrier_servo_gain=args.carrier_servo_gain)
         paths = export(
-            args.design, args.out, formats=tuple(args.formats), layout=layout, material=material, options=options
+            args.design,
+            args.out,
+            formats=tuple(dict.fromkeys(args.formats)),
+            layout=layout,
+            material=material,
+            options=options,
         )
         summary = _check(paths) if args.check else [str(p) for p in paths]
     except CfbPinError as exc:

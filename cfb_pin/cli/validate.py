@@ -1,10 +1,11 @@
-"""Command line: multibody validation of a design (Pinocchio, optionally MuJoCo) -> validation.json and figures.
+"""Command line: multibody validation of a design (Pinocchio; MuJoCo, Drake, PyBullet) -> validation.json, figures.
 
 Run ``python -m cfb_pin.validate table2 --out validation/`` (or a design/results JSON instead of
 ``table2``). It simulates the three input conditions of MODEL.md section 10 (or the conditions of a
 JSON file), sweeps one branch quasi-statically, checks energy conservation, optionally re-runs at half
 the time step and in MuJoCo, writes ``validation.json`` and the figures, and prints the results beside
-the paper's.
+the paper's. ``--engines pinocchio,mujoco,drake,pybullet`` runs the conditions in each listed engine and adds
+the cross-engine table (:mod:`cfb_pin.validation.engines`) to the output and to ``validation.json["engines"]``.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from ..model.target import Workspace
 from ..multibody.integrate import DEFAULT_TIME_STEP, SimulationSettings
 from ..plots import plot_diagnostics, plot_responses, plot_sweep, save_figure
 from ..validation.checks import PAPER_SWEEP_RMSE, validate_design
+from ..validation.engines import ENGINES, cross_engine, format_engine_table
 
 __all__ = ["build_parser", "main", "format_table"]
 
@@ -97,9 +99,57 @@ def build_parser() -> argparse.ArgumentParser:
         default=MjcfOptions().timestep,
         help=f"MuJoCo time step, s (default {MjcfOptions().timestep:g})",
     )
+    parser.add_argument(
+        "--engines",
+        type=_engine_list,
+        default=None,
+        metavar="LIST",
+        help=f"comma-separated engines for the cross-engine table, from {','.join(ENGINES)} (Pinocchio always "
+        "runs; each other engine needs its extra, e.g. pip install 'cfb_pin[drake]'); with --engines the "
+        "separate MuJoCo comparison runs only under --mujoco on",
+    )
+    parser.add_argument(
+        "--drake-time-step", type=float, default=None, help="Drake plant step, s (default: the engine's, 1e-3)"
+    )
+    parser.add_argument(
+        "--pybullet-time-step", type=float, default=None, help="PyBullet step, s (default: the engine's, 2.5e-4)"
+    )
     parser.add_argument("--no-figures", action="store_true", help="write validation.json only")
     parser.add_argument("--quiet", action="store_true", help="print only the results table")
     return parser
+
+
+def _engine_list(text: str) -> tuple[str, ...]:
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    unknown = [n for n in names if n not in ENGINES]
+    if not names or unknown:
+        raise argparse.ArgumentTypeError(f"unknown engines {unknown or text!r}; choose from {','.join(ENGINES)}")
+    return names
+
+
+def _run_engines(args, design, layout, conditions, report, say):
+    if args.engines is None:
+        return None
+    steps = {"mujoco": args.mujoco_time_step}
+    for engine in ("drake", "pybullet"):
+        step = getattr(args, f"{engine}_time_step")
+        if step is not None:
+            if not step > 0:
+                raise ConfigError(
+                    f"--{engine}-time-step must be > 0, got {step}", key=f"--{engine}-time-step", value=step
+                )
+            steps[engine] = step
+    return cross_engine(
+        design,
+        conditions,
+        engines=args.engines,
+        layout=layout,
+        settings=report.settings,
+        time_steps=steps,
+        record_interval=args.record_interval,
+        pinocchio_reports={r.name: r for r in report.conditions},
+        progress=say,
+    )
 
 
 def _conditions(args):
@@ -223,7 +273,11 @@ def main(argv=None) -> int:
             workspace=workspace,
             progress=say,
         )
-        mujoco, mujoco_status = _run_mujoco(args, design, layout, conditions, report, say)
+        if args.engines is not None and args.mujoco == "auto":
+            mujoco, mujoco_status = None, "see the cross-engine table (--engines)"
+        else:
+            mujoco, mujoco_status = _run_mujoco(args, design, layout, conditions, report, say)
+        engines = _run_engines(args, design, layout, conditions, report, say)
     except CfbPinError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -249,6 +303,7 @@ def main(argv=None) -> int:
             for name, (response, comparison) in mujoco.items()
         },
     }
+    document["engines"] = None if engines is None else engines.to_dict()
     (out / JSON_FILE).write_text(json.dumps(document, indent=1) + "\n", encoding="utf-8")
     written = [out / JSON_FILE]
     if not args.no_figures:
@@ -258,6 +313,8 @@ def main(argv=None) -> int:
         if report.sweep is not None:
             written += save_figure(plot_sweep(report.sweep), out / "sweep")
     print(format_table(report, mujoco))
+    if engines is not None:
+        print(format_engine_table(engines))
     if not mujoco:
         print(f"MuJoCo: {mujoco_status}")
     say("wrote " + ", ".join(str(p) for p in written))
