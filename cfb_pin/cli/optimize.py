@@ -105,6 +105,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="hard constraint |tau_B - tau_ref| <= B at every workspace sample, N mm",
     )
     parser.add_argument(
+        "--actuator-spec",
+        metavar="FILE.toml",
+        type=Path,
+        help="an actuator-level spec (output stiffness range in N m/rad or N mm/rad over +-deflection in rad, the "
+        "largest output torque, optionally a mass budget in g; see examples/actuator_spec.toml): derives the branch "
+        "target and workspace, optimizes, then checks the actuator with the analytic antagonistic model and "
+        "Pinocchio statics of its URDF over a (preload, deflection) grid, printing and storing "
+        "(actuator_check.json) a pass/fail line per requirement; exit status 1 if one fails",
+    )
+    parser.add_argument(
         "--config",
         metavar="FILE.toml",
         type=Path,
@@ -198,7 +208,51 @@ def _print_comparison(metrics: dict, reference: dict) -> None:
     print(f"  {'feasible':24s} {str(bool(metrics['feasible'])):>14s} {str(bool(reference['feasible'])):>22s}")
 
 
-def _single(config, out: Path, resume: bool, progress: bool) -> int:
+def _apply_spec(args, config):
+    """The configuration with the spec's branch target and workspace; refuses options that would contradict it."""
+    from ..model.actuator_spec import load_actuator_spec
+
+    given = [
+        f"--{name.replace('_', '-')}"
+        for name in (
+            "target",
+            "target_file",
+            "stiffness_profile",
+            "stiffness_file",
+            "stiffness_range",
+            "workspace",
+            "scan",
+        )
+        if getattr(args, name) not in (None, False)
+    ]
+    if given:
+        raise ConfigError(
+            f"--actuator-spec sets the target and workspace itself and runs once; drop {given[0]}",
+            key="actuator-spec",
+            value=given,
+        )
+    spec = load_actuator_spec(args.actuator_spec)
+    return config.replace(problem=spec.problem(config.problem)), spec
+
+
+def _check_spec(spec, design, problem, out: Path) -> dict:
+    """Check the actuator of ``design`` against ``spec``, print one line per requirement, write actuator_check.json."""
+    from ..io.atomic import write_json_atomic
+    from ..validation.actuator_check import check_actuator
+
+    check = check_actuator(design, spec, problem)
+    print(
+        f"actuator check against {spec.source} ({spec.preloads} x {spec.deflections} (preload, deflection) grid, "
+        "analytic model and Pinocchio statics of the actuator URDF):"
+    )
+    for line in check.lines():
+        print(f"  {line}")
+    document = check.to_dict()
+    write_json_atomic(out / "actuator_check.json", document)
+    return {"passed": document["passed"], "requirements": document["requirements"], "file": "actuator_check.json"}
+
+
+def _single(config, out: Path, resume: bool, progress: bool, spec=None) -> int:
     from ..io.atomic import json_ready, read_json
     from ..io.results import write_results
     from ..model.design import TABLE_II
@@ -206,7 +260,7 @@ def _single(config, out: Path, resume: bool, progress: bool) -> int:
     from ..optim.protocol import run_protocol, weights_seed
 
     problem, weights = config.problem, config.problem.weights
-    settings = config.to_dict()
+    settings = config.to_dict() if spec is None else {**config.to_dict(), "actuator_spec": spec.to_dict()}
     seed = weights_seed(config.seed, weights)
     print(
         f"cfb_pin.cli.optimize: weights (w_T, w_I, w_M) = {weights.as_tuple()}, target {problem.target.describe()} "
@@ -251,16 +305,19 @@ def _single(config, out: Path, resume: bool, progress: bool) -> int:
             f"IPOPT: {polished.status}, J {polished.reference_J:.6g} -> {run.metrics['J']:.6g}, largest smooth "
             f"constraint {polished.max_constraint:.2e}, {'kept' if polished.accepted else 'GA design kept'}"
         )
-    paths = write_results(
-        out, problem, run.to_dict(), kind="single", settings=settings, extra={"timing": {"total_seconds": elapsed}}
-    )
+    extra = {"timing": {"total_seconds": elapsed}}
+    if spec is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        extra["actuator_check"] = _check_spec(spec, run.design, problem, out)
+    paths = write_results(out, problem, run.to_dict(), kind="single", settings=settings, extra=extra)
     reference = evaluate(TABLE_II, problem).metrics()
     _print_comparison(run.metrics, reference)
     print(
         f"wall time {elapsed:.1f} s; wrote {len(paths)} files to {out}/ (results.json, table.md/.csv/.tex, "
-        f"torque.png, urdf/)"
+        f"torque.png, urdf/{', actuator_check.json' if spec is not None else ''})"
     )
-    return 0 if run.feasible else 1
+    passed = spec is None or extra["actuator_check"]["passed"]
+    return 0 if run.feasible and passed else 1
 
 
 def _scan(config, out: Path, resume: bool, progress: bool) -> int:
@@ -355,11 +412,13 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     progress = not args.quiet and sys.stderr.isatty()
     try:
-        config = _configure(args)
+        config, spec = _configure(args), None
+        if args.actuator_spec is not None:
+            config, spec = _apply_spec(args, config)
         out = args.out if args.out is not None else DEFAULT_OUT["scan" if args.scan else "single"]
         if args.scan:
             return _scan(config, out, args.resume, progress)
-        return _single(config, out, args.resume, progress)
+        return _single(config, out, args.resume, progress, spec)
     except KeyboardInterrupt as exc:
         message = str(exc) or "interrupted"
         print(f"\n{message}", file=sys.stderr)

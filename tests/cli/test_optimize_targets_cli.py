@@ -101,3 +101,31 @@ def test_bad_files_name_file_line_and_column(tmp_path, capsys):
     toml.write_text('[target]\nkind = "samples"\nfile = "bad.csv"\n')
     assert main(["--config", str(toml), "--out", str(tmp_path / "out"), "--quiet"]) == 2
     assert f"{bad}, line 4, column 1" in capsys.readouterr().err
+
+
+def test_actuator_spec_run(tmp_path, capsys):
+    out = tmp_path / "out"
+    spec = EXAMPLES / "actuator_spec.toml"
+    assert main(["--actuator-spec", str(spec), "--quick", "--quiet", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "tau_ref = 70 dθ - 33.3333 dθ^2 N mm on [0, 1] rad" in printed  # K_q 0.12 -> 0.04 N m/rad, e 0.15 -> 0.75
+    for name in (
+        "stiffness_max",
+        "stiffness_min",
+        "torque",
+        "flexion_workspace",
+        "dead_points",
+        "mass",
+        "multibody_agreement",
+    ):
+        assert f"PASS {name}: required" in printed
+    check = read_json(out / "actuator_check.json")
+    document = read_json(out / "results.json")
+    assert check["passed"] is True and document["actuator_check"]["passed"] is True
+    assert document["actuator_check"]["requirements"] == check["requirements"]
+    assert document["settings"]["actuator_spec"]["stiffness_max"] == 120.0
+    assert check["design"] == document["design"]
+    assert main(["--actuator-spec", str(spec), "--target", "1,2", "--out", str(tmp_path / "x"), "--quiet"]) == 2
+    assert (
+        "--actuator-spec sets the target and workspace itself and runs once; drop --target" in capsys.readouterr().err
+    )
