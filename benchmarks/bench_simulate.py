@@ -18,8 +18,8 @@ from cfb_pin.description.mjcf import MjcfOptions
 from cfb_pin.io.design_file import load_design
 from cfb_pin.model.conditions import default_conditions
 from cfb_pin.multibody.integrate import DEFAULT_TIME_STEP, SimulationSettings
-from cfb_pin.validation.checks import run_condition
 from cfb_pin.validation.models import CARRIER_JOINTS, actuator_model
+from cfb_pin.validation.responses import run_condition
 
 
 def best_of(repeats: int, run) -> float:

@@ -8,8 +8,9 @@ from pathlib import Path
 
 from ..description.drake import write_drake
 from ..description.mjcf import MjcfOptions, write_mjcf
+from ..description.parts import ActuatorLayout
 from ..description.reduced import write_reduced
-from ..description.urdf import ActuatorLayout, write_urdfs
+from ..description.urdf import write_urdfs
 from ..description.usd import write_usd
 from ..errors import CfbPinError
 from ..model.mass_properties import ALUMINIUM_DENSITY, Material

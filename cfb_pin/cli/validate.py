@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 from ..description.mjcf import MjcfOptions
-from ..description.urdf import ActuatorLayout
+from ..description.parts import ActuatorLayout
 from ..errors import CfbPinError, ConfigError
 from ..io.design_file import load_design
 from ..model.conditions import PAPER_RESPONSES, conditions_from_specs, default_conditions

@@ -37,8 +37,10 @@ from ..errors import UrdfError
 from ..io.atomic import write_text_atomic
 from ..model.design import Design
 from ..model.mass_properties import Material
+from ._xml import format_number, to_text, vec
+from .parts import ActuatorLayout
 from .tree import UrdfTree, matrix_rpy, read_tree, transform
-from .urdf import ActuatorLayout, actuator_urdf, branch_urdf, format_number
+from .urdf import actuator_urdf, branch_urdf
 
 __all__ = [
     "DRAKE_NAMESPACE",
@@ -64,10 +66,6 @@ _Z = np.array([0.0, 0.0, 1.0])
 
 def _tag(name: str) -> str:
     return f"{{{DRAKE_NAMESPACE}}}{name}"
-
-
-def _vec(values) -> str:
-    return " ".join(format_number(v) for v in values)
 
 
 @dataclass(frozen=True)
@@ -154,8 +152,8 @@ def _add_ball(robot, ball: BallConstraint):
     element = ET.SubElement(robot, _tag("ball_constraint"))
     ET.SubElement(element, _tag("ball_constraint_body_A"), name=ball.body_a)
     ET.SubElement(element, _tag("ball_constraint_body_B"), name=ball.body_b)
-    ET.SubElement(element, _tag("ball_constraint_p_AP"), value=_vec(ball.p_ap))
-    ET.SubElement(element, _tag("ball_constraint_p_BQ"), value=_vec(ball.p_bq))
+    ET.SubElement(element, _tag("ball_constraint_p_AP"), value=vec(ball.p_ap))
+    ET.SubElement(element, _tag("ball_constraint_p_BQ"), value=vec(ball.p_bq))
 
 
 def _add_spring(robot, spring):
@@ -207,14 +205,13 @@ def drake_urdf(urdf_text: str) -> str:
         joint = ET.SubElement(robot, "joint", name=item["name"], type="fixed")
         ET.SubElement(joint, "parent", link=item["parent"])
         ET.SubElement(joint, "child", link=item["child"])
-        ET.SubElement(joint, "origin", xyz=_vec(item["xyz"]), rpy=_vec(item["rpy"]))
+        ET.SubElement(joint, "origin", xyz=vec(item["xyz"]), rpy=vec(item["rpy"]))
     for ball in balls:
         _add_ball(robot, ball)
     for spring in tree.springs:
         _add_spring(robot, spring)
     ET.register_namespace("drake", DRAKE_NAMESPACE)
-    ET.indent(robot, space="  ")
-    return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
+    return to_text(robot, declaration=True)
 
 
 def ball_constraints(urdf_text: str) -> tuple[BallConstraint, ...]:

@@ -24,18 +24,16 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ConfigError
-from ..model.design import PARAMETER_NAMES, PARAMETER_UNITS, Design
+from ..io.atomic import write_text_atomic
+from ..model.design import Design
 from ..model.mass_properties import Material
 from ..units import mm_to_m, n_per_mm_to_n_per_m
-from .urdf import ACTUATOR_BRANCH_PREFIXES, COLOURS, ActuatorLayout, BodyInertia, actuator_parts, format_number
+from ._xml import design_values, format_number, sub, to_text, vec
+from .parts import ACTUATOR_BRANCH_PREFIXES, COLOURS, ActuatorLayout, ActuatorParts, BodyInertia, actuator_parts
 
 __all__ = ["MJCF_FILE", "MjcfOptions", "actuator_mjcf", "write_mjcf"]
 
 MJCF_FILE = "vsa.xml"
-
-
-def _vec(values) -> str:
-    return " ".join(format_number(v) for v in values)
 
 
 def _yaw_quaternion(angle: float) -> tuple[float, float, float, float]:
@@ -120,39 +118,33 @@ class MjcfOptions:
         object.__setattr__(self, "gravity", gravity)
 
 
-def _sub(parent, tag, **attributes):
-    return ET.SubElement(parent, tag, {k.rstrip("_"): v for k, v in attributes.items()})
-
-
 def _body(parent, name, pos=(0.0, 0.0, 0.0), quat=(1.0, 0.0, 0.0, 0.0)):
-    return _sub(parent, "body", name=name, pos=_vec(pos), quat=_vec(quat))
+    return sub(parent, "body", name=name, pos=vec(pos), quat=vec(quat))
 
 
 def _inertial(body, inertia: BodyInertia):
-    _sub(
-        body, "inertial", pos=_vec(inertia.centre), mass=format_number(inertia.mass), diaginertia=_vec(inertia.inertia)
-    )
+    sub(body, "inertial", pos=vec(inertia.centre), mass=format_number(inertia.mass), diaginertia=vec(inertia.inertia))
 
 
 def _massless(body):
     """An explicit zero inertia (Pinocchio's MJCF loader refuses bodies without inertia or geom mass)."""
-    _sub(body, "inertial", pos="0 0 0", mass="0", diaginertia="0 0 0")
+    sub(body, "inertial", pos="0 0 0", mass="0", diaginertia="0 0 0")
 
 
 def _box(body, name, length, width, thickness, colour):
-    _sub(
+    sub(
         body,
         "geom",
         name=name,
         type="box",
-        size=_vec((length / 2, width / 2, thickness / 2)),
-        pos=_vec((length / 2, 0.0, 0.0)),
+        size=vec((length / 2, width / 2, thickness / 2)),
+        pos=vec((length / 2, 0.0, 0.0)),
         rgba=COLOURS[colour],
     )
 
 
 def _cylinder(body, name, radius, thickness, colour):
-    _sub(body, "geom", name=name, type="cylinder", size=_vec((radius, thickness / 2)), rgba=COLOURS[colour])
+    sub(body, "geom", name=name, type="cylinder", size=vec((radius, thickness / 2)), rgba=COLOURS[colour])
 
 
 def _branch(parent, parts, prefix: str, index: int):
@@ -164,32 +156,32 @@ def _branch(parent, parts, prefix: str, index: int):
     ground = _body(parent, f"{prefix}ground", (0.0, 0.0, parts.plane_z[index]), quat)
     _inertial(ground, branch.inertias["ground"])
     _box(ground, f"{prefix}ground_bar", l4, b, t, "ground")
-    _sub(ground, "site", name=f"{prefix}spring_E", pos=_vec((l4, 0.0, 0.0)))
+    sub(ground, "site", name=f"{prefix}spring_E", pos=vec((l4, 0.0, 0.0)))
 
     link_l2 = _body(ground, f"{prefix}l2", quat=_yaw_quaternion(branch.theta0))
-    _sub(link_l2, "joint", name=f"{prefix}hinge_O", type="hinge", axis="0 0 1")
+    sub(link_l2, "joint", name=f"{prefix}hinge_O", type="hinge", axis="0 0 1")
     _inertial(link_l2, branch.inertias["l2"])
     _box(link_l2, f"{prefix}l2_bar", l2, b, t, "l2")
     _cylinder(link_l2, f"{prefix}l2_gear", mm_to_m(branch.gear[1]), mm_to_m(d.t_g), "gear")
-    _sub(link_l2, "site", name=f"{prefix}spring_P", pos=_vec((l2, 0.0, 0.0)))
+    sub(link_l2, "site", name=f"{prefix}spring_P", pos=vec((l2, 0.0, 0.0)))
 
     coupler = _body(link_l2, f"{prefix}l1", (l2, 0.0, 0.0), _yaw_quaternion(branch.phi0 - branch.theta0))
-    _sub(coupler, "joint", name=f"{prefix}hinge_P", type="hinge", axis="0 0 1")
+    sub(coupler, "joint", name=f"{prefix}hinge_P", type="hinge", axis="0 0 1")
     _inertial(coupler, branch.inertias["l1"])
     _box(coupler, f"{prefix}l1_bar", l1, b, t, "l1")
-    _sub(coupler, "site", name=f"{prefix}hinge_Q_1", pos=_vec((l1, 0.0, 0.0)))
-    _sub(coupler, "site", name=f"{prefix}oldham_weld_1")
+    sub(coupler, "site", name=f"{prefix}hinge_Q_1", pos=vec((l1, 0.0, 0.0)))
+    sub(coupler, "site", name=f"{prefix}oldham_weld_1")
 
     rocker = _body(ground, f"{prefix}l3", (l4, 0.0, 0.0), _yaw_quaternion(branch.psi0))
-    _sub(rocker, "joint", name=f"{prefix}hinge_E", type="hinge", axis="0 0 1")
+    sub(rocker, "joint", name=f"{prefix}hinge_E", type="hinge", axis="0 0 1")
     _inertial(rocker, branch.inertias["l3"])
     _box(rocker, f"{prefix}l3_bar", l3, b, t, "l3")
-    _sub(
+    sub(
         rocker,
         "site",
         name=f"{prefix}hinge_Q_2",
-        pos=_vec((l3, 0.0, 0.0)),
-        quat=_vec(_yaw_quaternion(branch.phi0 - branch.psi0)),
+        pos=vec((l3, 0.0, 0.0)),
+        quat=vec(_yaw_quaternion(branch.phi0 - branch.psi0)),
     )
 
 
@@ -231,32 +223,50 @@ def actuator_mjcf(
     options = MjcfOptions() if options is None else options
     parts = actuator_parts(design, layout, material, free_length_offset=free_length_offset)
     root = ET.Element("mujoco", model=name)
-    values = ", ".join(
-        f"{n}={format_number(getattr(design, n))} {PARAMETER_UNITS[n]}".rstrip(" -") for n in PARAMETER_NAMES
-    )
     root.append(
         ET.Comment(
-            f" Antagonistic CFB-CTE actuator generated by cfb_pin.mjcf from the design {values}. "
+            f" Antagonistic CFB-CTE actuator generated by cfb_pin.mjcf from the design {design_values(design)}. "
             f"SI units. Zero configuration = installed pose. "
         )
     )
-    _sub(root, "compiler", angle="radian", inertiafromgeom="false", autolimits="true")
-    _sub(
+    sub(root, "compiler", angle="radian", inertiafromgeom="false", autolimits="true")
+    sub(
         root,
         "option",
         timestep=format_number(options.timestep),
-        gravity=_vec(options.gravity),
+        gravity=vec(options.gravity),
         integrator=options.integrator,
     )
-    default = _sub(root, "default")
-    _sub(default, "geom", contype="0", conaffinity="0")
-    _sub(default, "equality", solref=_vec(options.solref), solimp=_vec(options.solimp))
-    world = _sub(root, "worldbody")
+    default = sub(root, "default")
+    sub(default, "geom", contype="0", conaffinity="0")
+    sub(default, "equality", solref=vec(options.solref), solimp=vec(options.solimp))
+    world = sub(root, "worldbody")
     base = _body(world, "base")
     _massless(base)
+    _output(base, parts, layout)
+    for index, prefix in enumerate(ACTUATOR_BRANCH_PREFIXES):
+        carrier = _body(base, f"carrier_{index + 1}")
+        sub(carrier, "joint", name=f"carrier_{index + 1}", type="hinge", axis="0 0 1")
+        _massless(carrier)
+        _branch(carrier, parts, prefix, index)
+    _closures(root, design, parts)
+    if options.carrier_servo_gain is not None:
+        actuators = sub(root, "actuator")
+        for index in (1, 2):
+            sub(
+                actuators,
+                "position",
+                name=f"carrier_{index}_servo",
+                joint=f"carrier_{index}",
+                kp=format_number(options.carrier_servo_gain),
+            )
+    return to_text(root, declaration=False)
 
+
+def _output(base, parts: ActuatorParts, layout: ActuatorLayout):
+    """The output body with its damped hinge and, per branch, the Oldham disc and hub with their slides."""
     output = _body(base, "output")
-    _sub(output, "joint", name="output", type="hinge", axis="0 0 1", damping=format_number(layout.output_damping))
+    sub(output, "joint", name="output", type="hinge", axis="0 0 1", damping=format_number(layout.output_damping))
     _inertial(output, parts.output)
     _cylinder(output, "output_disc", *parts.output_size, "output")
     for index, prefix in enumerate(ACTUATOR_BRANCH_PREFIXES):
@@ -264,60 +274,42 @@ def actuator_mjcf(
         mount = MIRROR_QUATERNION if index == 0 else (1.0, 0.0, 0.0, 0.0)
         # The coupler frame at installation: the branch mount, then the coupler angle phi0 in the branch plane.
         disc = _body(output, f"{prefix}oldham_disc", xyz, _multiply(mount, _yaw_quaternion(parts.branch.phi0)))
-        _sub(disc, "joint", name=f"{prefix}oldham_x", type="slide", axis="1 0 0")
+        sub(disc, "joint", name=f"{prefix}oldham_x", type="slide", axis="1 0 0")
         _inertial(disc, parts.oldham)
         _cylinder(disc, f"{prefix}oldham_disc", *parts.oldham_size, "oldham")
         hub = _body(disc, f"{prefix}oldham_hub")
-        _sub(hub, "joint", name=f"{prefix}oldham_y", type="slide", axis="0 1 0")
+        sub(hub, "joint", name=f"{prefix}oldham_y", type="slide", axis="0 1 0")
         _inertial(hub, parts.oldham)
         _cylinder(hub, f"{prefix}oldham_hub", *parts.oldham_size, "oldham")
-        _sub(hub, "site", name=f"{prefix}oldham_weld_2")
-    for index, prefix in enumerate(ACTUATOR_BRANCH_PREFIXES):
-        carrier = _body(base, f"carrier_{index + 1}")
-        _sub(carrier, "joint", name=f"carrier_{index + 1}", type="hinge", axis="0 0 1")
-        _massless(carrier)
-        _branch(carrier, parts, prefix, index)
+        sub(hub, "site", name=f"{prefix}oldham_weld_2")
 
-    equality = _sub(root, "equality")
-    tendon = _sub(root, "tendon")
+
+def _closures(root, design: Design, parts: ActuatorParts):
+    """Per branch: the connect (pin Q) and weld (Oldham) equalities and the spring tendon."""
+    equality = sub(root, "equality")
+    tendon = sub(root, "tendon")
     stiffness = n_per_mm_to_n_per_m(design.k)
     rest = mm_to_m(parts.branch.rest_length)
     for prefix in ACTUATOR_BRANCH_PREFIXES:
-        _sub(equality, "connect", name=f"{prefix}hinge_Q", site1=f"{prefix}hinge_Q_1", site2=f"{prefix}hinge_Q_2")
-        _sub(
+        sub(equality, "connect", name=f"{prefix}hinge_Q", site1=f"{prefix}hinge_Q_1", site2=f"{prefix}hinge_Q_2")
+        sub(
             equality,
             "weld",
             name=f"{prefix}oldham_weld",
             site1=f"{prefix}oldham_weld_1",
             site2=f"{prefix}oldham_weld_2",
         )
-        spring = _sub(
+        spring = sub(
             tendon,
             "spatial",
             name=f"{prefix}spring",
             stiffness=format_number(stiffness),
             springlength=format_number(rest),
         )
-        _sub(spring, "site", site=f"{prefix}spring_E")
-        _sub(spring, "site", site=f"{prefix}spring_P")
-    if options.carrier_servo_gain is not None:
-        actuators = _sub(root, "actuator")
-        for index in (1, 2):
-            _sub(
-                actuators,
-                "position",
-                name=f"carrier_{index}_servo",
-                joint=f"carrier_{index}",
-                kp=format_number(options.carrier_servo_gain),
-            )
-    ET.indent(root, space="  ")
-    return ET.tostring(root, encoding="unicode") + "\n"
+        sub(spring, "site", site=f"{prefix}spring_E")
+        sub(spring, "site", site=f"{prefix}spring_P")
 
 
 def write_mjcf(design: Design, folder: str | os.PathLike, **kwargs) -> Path:
     """Write ``vsa.xml`` into ``folder`` (keyword arguments as for :func:`actuator_mjcf`); return its path."""
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / MJCF_FILE
-    path.write_text(actuator_mjcf(design, **kwargs), encoding="utf-8")
-    return path
+    return write_text_atomic(Path(folder) / MJCF_FILE, actuator_mjcf(design, **kwargs))

@@ -22,7 +22,7 @@ import numpy as np
 
 from .._optional import require
 from ..description.drake import BallConstraint, actuator_drake_urdf, read_ball_constraints
-from ..description.urdf import ActuatorLayout
+from ..description.parts import CARRIER_JOINTS, OUTPUT_JOINT, ActuatorLayout
 from ..errors import ConfigError
 from ..model.conditions import Condition
 from ..model.design import Design
@@ -42,8 +42,6 @@ __all__ = [
 DEFAULT_TIME_STEP = 1e-3
 #: Rotor inertia of the carrier actuators, kg m^2 (the branch reaction barely changes their acceleration).
 CARRIER_ROTOR_INERTIA = 1e3
-_CARRIERS = ("carrier_1", "carrier_2")
-_OUTPUT = "output"
 
 
 @dataclass(frozen=True)
@@ -170,14 +168,14 @@ def simulate_condition_drake(
         OptionalDependencyError: Drake is not installed.
     """
     analysis = require("pydrake.systems.analysis")
-    model = build_plant(actuator_drake_urdf(design, layout=layout), time_step=time_step, carrier_joints=_CARRIERS)
+    model = build_plant(actuator_drake_urdf(design, layout=layout), time_step=time_step, carrier_joints=CARRIER_JOINTS)
     plant = model.plant
     simulator = analysis.Simulator(plant)
     context = simulator.get_mutable_context()
-    joints = {n: plant.GetJointByName(n, model.model_instance) for n in _CARRIERS + (_OUTPUT,)}
-    cq = [joints[n].position_start() for n in _CARRIERS]
-    cv = [joints[n].velocity_start() for n in _CARRIERS]
-    out_q, out_v = joints[_OUTPUT].position_start(), joints[_OUTPUT].velocity_start()
+    joints = {n: plant.GetJointByName(n, model.model_instance) for n in CARRIER_JOINTS + (OUTPUT_JOINT,)}
+    cq = [joints[n].position_start() for n in CARRIER_JOINTS]
+    cv = [joints[n].velocity_start() for n in CARRIER_JOINTS]
+    out_q, out_v = joints[OUTPUT_JOINT].position_start(), joints[OUTPUT_JOINT].velocity_start()
     (u1, du1, _), (u2, du2, _) = condition.inputs(0.0)
     carriers0 = {"carrier_1": u1, "carrier_2": u2}
     _set_state(

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..description.mjcf import MjcfOptions, actuator_mjcf
-from ..description.urdf import ACTUATOR_BRANCH_PREFIXES, ActuatorLayout
+from ..description.parts import ACTUATOR_BRANCH_PREFIXES, CARRIER_JOINTS, OUTPUT_JOINT, ActuatorLayout
 from ..errors import ConfigError, OptionalDependencyError
 from ..model.conditions import Condition
 from ..model.design import Design
@@ -39,8 +39,6 @@ __all__ = [
 
 #: Armature added to each carrier dof so that the branch reaction barely perturbs its prescribed motion, kg m^2.
 CARRIER_ARMATURE = 1e3
-_CARRIERS = ("carrier_1", "carrier_2")
-_OUTPUT = "output"
 
 
 def import_mujoco():
@@ -155,8 +153,8 @@ def simulate_condition_mujoco(
             raise ConfigError(f"the MJCF has no joint '{name}'", key="joint", value=name)
         return int(model.jnt_qposadr[jid]), int(model.jnt_dofadr[jid])
 
-    carriers = [joint(n) for n in _CARRIERS]
-    out_q, out_v = joint(_OUTPUT)
+    carriers = [joint(n) for n in CARRIER_JOINTS]
+    out_q, out_v = joint(OUTPUT_JOINT)
     cq = np.array([c[0] for c in carriers])
     cv = np.array([c[1] for c in carriers])
     model.dof_armature[cv] = CARRIER_ARMATURE

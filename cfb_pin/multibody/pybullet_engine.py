@@ -28,8 +28,9 @@ from pathlib import Path
 import numpy as np
 
 from .._optional import require
+from ..description.parts import CARRIER_JOINTS, OUTPUT_JOINT, ActuatorLayout
 from ..description.tree import matrix_quaternion, read_tree, transform
-from ..description.urdf import ActuatorLayout, actuator_urdf
+from ..description.urdf import actuator_urdf
 from ..errors import ConfigError, UrdfError
 from ..io.atomic import write_text_atomic
 from ..model.conditions import Condition
@@ -54,8 +55,6 @@ __all__ = [
 DEFAULT_TIME_STEP = 2.5e-4
 #: Force limit of the loop constraints and carrier motors, N (or N m): large enough never to bind.
 MAX_CONSTRAINT_FORCE = 1e6
-_CARRIERS = ("carrier_1", "carrier_2")
-_OUTPUT = "output"
 
 
 @contextlib.contextmanager
@@ -321,9 +320,9 @@ def _run(p, model, condition, record_interval, positions, velocities) -> EngineR
         p.resetJointState(
             body, model.joints[name], float(value), float(velocities.get(name, 0.0)), physicsClientId=client
         )
-    carriers = [model.joints[n] for n in _CARRIERS]
-    output = model.joints[_OUTPUT]
-    damping = model.damping.get(_OUTPUT, 0.0)
+    carriers = [model.joints[n] for n in CARRIER_JOINTS]
+    output = model.joints[OUTPUT_JOINT]
+    damping = model.damping.get(OUTPUT_JOINT, 0.0)
     steps = max(1, int(math.ceil(condition.duration / h - 1e-9)))
     every = max(1, int(round(record_interval / h)))
     records = {k: [] for k in ("time", "u1", "u2", "q", "gap", "angle")}

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..description.drake import drake_urdf
-from ..description.urdf import ActuatorLayout
+from ..description.parts import ActuatorLayout
 from ..multibody.drake_engine import DEFAULT_TIME_STEP, DrakeModel, build_plant
 from ._source import file_or_design
 from .pinocchio import _urdf

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from .._optional import require
 from ..description.mjcf import MjcfOptions, actuator_mjcf
-from ..description.urdf import ActuatorLayout
+from ..description.parts import ActuatorLayout
 from ._source import file_or_design
 
 __all__ = ["load"]

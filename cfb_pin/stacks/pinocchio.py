@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from ..description.urdf import ActuatorLayout, actuator_urdf, branch_urdf
+from ..description.parts import ActuatorLayout
+from ..description.urdf import actuator_urdf, branch_urdf
 from ..multibody.loader import LoopModel, load_model
 from ._source import file_or_design
 

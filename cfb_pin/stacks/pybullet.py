@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..description.urdf import ActuatorLayout
+from ..description.parts import ActuatorLayout
 from ..multibody.pybullet_engine import DEFAULT_TIME_STEP, PybulletModel, load_pybullet_model
 from ._source import file_or_design
 from .pinocchio import _urdf

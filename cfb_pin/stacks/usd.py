@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from .._optional import require
-from ..description.urdf import ActuatorLayout, actuator_urdf
+from ..description.parts import ActuatorLayout
+from ..description.urdf import actuator_urdf
 from ..description.usd import usd_stage
 from ._source import file_or_design
 

@@ -18,14 +18,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..description.mjcf import MjcfOptions
-from ..description.urdf import ActuatorLayout
+from ..description.parts import ActuatorLayout
 from ..errors import ConfigError
 from ..model.antagonistic import reference_response
 from ..model.conditions import Condition, default_conditions
 from ..model.design import Design
 from ..multibody.integrate import SimulationSettings
-from .checks import simulate_condition
-from .models import CARRIER_JOINTS, ActuatorModel, actuator_model
+from .models import ActuatorModel, actuator_model
+from .responses import simulate_condition
 
 __all__ = [
     "ENGINES",
@@ -108,12 +108,7 @@ class CrossEngineReport:
 
 def initial_state(actuator: ActuatorModel, condition: Condition) -> tuple[dict, dict]:
     """Pinocchio's closed initial state of ``condition`` as ``({joint: q}, {joint: v})`` (rad, m, rad/s, m/s)."""
-    (u1, du1, _), (u2, du2, _) = condition.inputs(0.0)
-    q_ref0 = float(reference_response(actuator.design, condition, np.array([0.0])).q[0])
-    q0 = actuator.closed_configuration(float(u1), float(u2), q_ref0)
-    v0 = actuator.system.project_velocity(
-        q0, np.zeros(actuator.system.model.nv), [float(du1), float(du2)], CARRIER_JOINTS
-    )
+    q0, v0 = actuator.initial_state(condition)
     names = actuator.loop_model.model.names[1:]
     index = {name: actuator.loop_model.q_index(name) for name in names}
     return {n: float(q0[i]) for n, i in index.items()}, {n: float(v0[i]) for n, i in index.items()}

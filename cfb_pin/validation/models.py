@@ -12,8 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..description.urdf import ACTUATOR_BRANCH_PREFIXES, ActuatorLayout, actuator_urdf, branch_urdf
-from ..model.antagonistic import equilibrium, output_stiffness
+from ..description.parts import ACTUATOR_BRANCH_PREFIXES, CARRIER_JOINTS, OUTPUT_JOINT, PIN_LOOP, ActuatorLayout
+from ..description.urdf import actuator_urdf, branch_urdf
+from ..model.antagonistic import equilibrium, output_stiffness, reference_response
+from ..model.conditions import Condition
 from ..model.design import Design
 from ..multibody.loader import LoopModel, load_model
 from ..multibody.system import ConstrainedSystem
@@ -29,10 +31,6 @@ __all__ = [
     "OutputDynamics",
     "output_dynamics",
 ]
-
-#: Joints of the carriers (prescribed) and of the output (free), as named by :mod:`cfb_pin.description.urdf`.
-CARRIER_JOINTS = ("carrier_1", "carrier_2")
-OUTPUT_JOINT = "output"
 
 
 @dataclass(frozen=True)
@@ -53,8 +51,16 @@ class ActuatorModel:
 
     def flexions(self, q) -> tuple[float, float]:
         """(d1, d2): each four-bar's flexion (input + coupler joint coordinates) at q, rad."""
-        d1, d2 = (self.system.flexion(q, f"{prefix}hinge_Q") for prefix in ACTUATOR_BRANCH_PREFIXES)
+        d1, d2 = (self.system.flexion(q, f"{prefix}{PIN_LOOP}") for prefix in ACTUATOR_BRANCH_PREFIXES)
         return d1, d2
+
+    def initial_state(self, condition: Condition) -> tuple[np.ndarray, np.ndarray]:
+        """(q0, v0): the closed state at t = 0 of ``condition``, output at the reference response, carriers moving."""
+        (u1, du1, _), (u2, du2, _) = condition.inputs(0.0)
+        q_ref0 = float(reference_response(self.design, condition, np.array([0.0])).q[0])
+        q0 = self.closed_configuration(float(u1), float(u2), q_ref0)
+        v0 = self.system.project_velocity(q0, np.zeros(self.system.model.nv), [float(du1), float(du2)], CARRIER_JOINTS)
+        return q0, v0
 
     def closed_configuration(self, u1: float, u2: float, q_out: float) -> np.ndarray:
         """The closed configuration with carriers at (u1, u2) and output at q_out, rad."""

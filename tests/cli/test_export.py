@@ -9,7 +9,8 @@ import pytest
 
 from cfb_pin.cli.export import main
 from cfb_pin.description.mjcf import actuator_mjcf
-from cfb_pin.description.urdf import ActuatorLayout, actuator_urdf, branch_urdf
+from cfb_pin.description.parts import ActuatorLayout
+from cfb_pin.description.urdf import actuator_urdf, branch_urdf
 from cfb_pin.io.design_file import save_design
 from cfb_pin.model.design import TABLE_II
 

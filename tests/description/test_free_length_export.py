@@ -8,7 +8,8 @@ import xml.etree.ElementTree as ET
 import pytest
 
 from cfb_pin.description.mjcf import actuator_mjcf
-from cfb_pin.description.urdf import actuator_urdf, branch_urdf, installed_branch
+from cfb_pin.description.parts import installed_branch
+from cfb_pin.description.urdf import actuator_urdf, branch_urdf
 from cfb_pin.errors import DesignError
 from cfb_pin.model.design import TABLE_II
 

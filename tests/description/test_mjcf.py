@@ -8,7 +8,8 @@ import pinocchio as pin
 import pytest
 
 from cfb_pin.description.mjcf import MJCF_FILE, MjcfOptions, actuator_mjcf, write_mjcf
-from cfb_pin.description.urdf import ActuatorLayout, actuator_urdf
+from cfb_pin.description.parts import ActuatorLayout
+from cfb_pin.description.urdf import actuator_urdf
 from cfb_pin.errors import ConfigError
 from cfb_pin.model.design import TABLE_II, Design
 from cfb_pin.multibody.loader import frame_position, load_model, solve_closure

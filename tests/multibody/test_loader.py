@@ -10,7 +10,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from cfb_pin.description.urdf import ActuatorLayout, actuator_urdf, branch_urdf
+from cfb_pin.description.parts import ActuatorLayout
+from cfb_pin.description.urdf import actuator_urdf, branch_urdf
 from cfb_pin.errors import ClosureError, ConfigError, UrdfError
 from cfb_pin.model.design import TABLE_II, Design
 from cfb_pin.model.geometry import installation, pose

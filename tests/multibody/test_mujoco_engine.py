@@ -10,8 +10,8 @@ from cfb_pin.errors import ConfigError, OptionalDependencyError
 from cfb_pin.model.conditions import Condition, Constant, default_conditions
 from cfb_pin.model.design import TABLE_II
 from cfb_pin.multibody.integrate import SimulationSettings
-from cfb_pin.validation.checks import simulate_condition
 from cfb_pin.validation.models import actuator_model
+from cfb_pin.validation.responses import simulate_condition
 
 SKIP_REASON = "MuJoCo is optional (pip install 'cfb_pin[mujoco]'); it is not installed here"
 

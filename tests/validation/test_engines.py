@@ -8,7 +8,7 @@ import importlib.util
 
 import pytest
 
-from cfb_pin.description.urdf import ActuatorLayout
+from cfb_pin.description.parts import ActuatorLayout
 from cfb_pin.errors import ConfigError
 from cfb_pin.model.conditions import CONDITION_NAMES, default_conditions
 from cfb_pin.model.design import TABLE_II
