@@ -9,7 +9,6 @@ __all__ = [
     "m_to_mm",
     "g_to_kg",
     "kg_to_g",
-    "gmm2_to_kgm2",
     "kgm2_to_gmm2",
     "n_per_mm_to_n_per_m",
     "nmm_to_nm",
@@ -38,11 +37,6 @@ def g_to_kg(value):
 def kg_to_g(value):
     """Mass from kg to g."""
     return value / G_TO_KG
-
-
-def gmm2_to_kgm2(value):
-    """Moment of inertia from g mm^2 to kg m^2."""
-    return value * G_TO_KG * MM_TO_M**2
 
 
 def kgm2_to_gmm2(value):

@@ -15,7 +15,6 @@ from ..errors import DesignError
 __all__ = [
     "PARAMETER_NAMES",
     "PARAMETER_UNITS",
-    "CORE_PARAMETER_NAMES",
     "STRUCTURE_PARAMETER_NAMES",
     "N_PARAMETERS",
     "PARAMETER_DOMAINS",
@@ -56,19 +55,6 @@ PARAMETER_UNITS: dict[str, str] = {
     "alpha_o": "-",
     "rho_h": "-",
 }
-PARAMETER_DESCRIPTIONS: dict[str, str] = {
-    "l1": "coupler link (shortest link)",
-    "l2": "crossed link hinged at ground pivot O",
-    "l3": "crossed link hinged at ground pivot E",
-    "l4": "ground link O-E",
-    "theta0": "installation angle of l2",
-    "k": "linear spring stiffness",
-    "b": "link width",
-    "t": "link thickness",
-    "t_g": "gear thickness",
-    "alpha_o": "gear outer radius / pitch radius",
-    "rho_h": "lightening-hole radius / pitch radius",
-}
 #: Physical domain of each parameter: outside it the formulas describe no real part (negative lengths or
 #: masses, a spring pushing the wrong way, a gear hole wider than the gear). Bounds must lie inside it.
 PARAMETER_DOMAINS: dict[str, Interval] = {
@@ -93,7 +79,6 @@ DOMAIN_REASONS: dict[str, str] = {
     "alpha_o": "a gear's outer radius is at least its pitch radius",
     "rho_h": "the lightening hole lies inside the gear's pitch circle",
 }
-CORE_PARAMETER_NAMES: tuple[str, ...] = PARAMETER_NAMES[:6]
 STRUCTURE_PARAMETER_NAMES: tuple[str, ...] = PARAMETER_NAMES[6:]
 N_PARAMETERS = len(PARAMETER_NAMES)
 

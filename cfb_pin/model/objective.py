@@ -21,7 +21,6 @@ __all__ = [
     "SAMPLE_OUTPUTS",
     "LEAN_SAMPLE_OUTPUTS",
     "CONSTRAINT_NAMES",
-    "CONSTRAINT_UNITS",
     "METRIC_NAMES",
     "sample_function",
     "design_metrics",
@@ -76,19 +75,6 @@ CONSTRAINT_NAMES = (
     "gear_hole",  # r_h / r_p - 0.8
     "torque_band",  # max_j |tau_B - tau_ref| - band, N mm (-inf without a band)
 )
-CONSTRAINT_UNITS = {
-    "shortest_link": "mm",
-    "grashof": "mm",
-    "spring_length": "mm",
-    "installation_closure": "-",
-    "installation_crossed": "-",
-    "closure": "-",
-    "crossed": "-",
-    "dead_point_input": "-",
-    "dead_point_coupler": "-",
-    "gear_hole": "-",
-    "torque_band": "N mm",
-}
 
 #: Scalar metrics of :func:`design_metrics`, in order; the margins follow them.
 METRIC_NAMES = (

@@ -22,8 +22,9 @@ import numpy as np
 from ..description.parts import ActuatorLayout
 from ..errors import ConfigError
 from ..model.antagonistic import branch_curve
-from ..model.conditions import Constant, default_conditions
+from ..model.conditions import default_conditions
 from ..model.design import Design
+from ..model.histories import Constant
 from ..model.target import PAPER_TARGET, PAPER_WORKSPACE, Target, Workspace
 from ..multibody.integrate import SimulationSettings, simulate
 from ..units import nm_to_nmm

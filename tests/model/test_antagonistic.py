@@ -12,9 +12,10 @@ from cfb_pin.model.antagonistic import (
     output_torque,
     reference_response,
 )
-from cfb_pin.model.conditions import PAPER_RESPONSES, Condition, Constant, QuinticRamp, default_conditions
+from cfb_pin.model.conditions import PAPER_RESPONSES, Condition, default_conditions
 from cfb_pin.model.design import TABLE_II, Design
 from cfb_pin.model.evaluator import evaluate
+from cfb_pin.model.histories import Constant, QuinticRamp
 
 
 def bisection(f, lo, hi, iterations=200):

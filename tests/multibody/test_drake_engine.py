@@ -5,8 +5,9 @@ import pytest
 
 from cfb_pin.description.drake import actuator_drake_urdf
 from cfb_pin.errors import ConfigError
-from cfb_pin.model.conditions import Condition, QuinticRamp
+from cfb_pin.model.conditions import Condition
 from cfb_pin.model.design import TABLE_II
+from cfb_pin.model.histories import QuinticRamp
 
 pytest.importorskip("pydrake", reason="Drake is optional (pip install 'cfb_pin[drake]')")
 

@@ -7,8 +7,9 @@ import pytest
 
 from cfb_pin.description.mjcf import MjcfOptions
 from cfb_pin.errors import ConfigError, OptionalDependencyError
-from cfb_pin.model.conditions import Condition, Constant, default_conditions
+from cfb_pin.model.conditions import Condition, default_conditions
 from cfb_pin.model.design import TABLE_II
+from cfb_pin.model.histories import Constant
 from cfb_pin.multibody.integrate import SimulationSettings
 from cfb_pin.validation.models import actuator_model
 from cfb_pin.validation.responses import simulate_condition

@@ -7,8 +7,9 @@ import pytest
 from cfb_pin.description.tree import read_tree
 from cfb_pin.description.urdf import actuator_urdf, branch_urdf
 from cfb_pin.errors import UrdfError
-from cfb_pin.model.conditions import Condition, QuinticRamp
+from cfb_pin.model.conditions import Condition
 from cfb_pin.model.design import TABLE_II
+from cfb_pin.model.histories import QuinticRamp
 
 pybullet = pytest.importorskip("pybullet", reason="PyBullet is optional (pip install 'cfb_pin[pybullet]')")
 

@@ -13,8 +13,8 @@ import pinocchio as pin
 import pytest
 
 from cfb_pin.errors import ClosureError, ConfigError
-from cfb_pin.model.conditions import Constant, Waypoints
 from cfb_pin.model.design import TABLE_II
+from cfb_pin.model.histories import Constant, Waypoints
 from cfb_pin.multibody.elements import LinearSpring
 from cfb_pin.multibody.integrate import SimulationSettings, simulate
 from cfb_pin.multibody.system import ConstrainedSystem

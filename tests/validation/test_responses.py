@@ -4,8 +4,9 @@ symmetry, the paper's final angles and step halving."""
 import numpy as np
 import pytest
 
-from cfb_pin.model.conditions import Condition, Constant, default_conditions
+from cfb_pin.model.conditions import Condition, default_conditions
 from cfb_pin.model.design import TABLE_II
+from cfb_pin.model.histories import Constant
 from cfb_pin.multibody.integrate import SimulationSettings
 from cfb_pin.validation.models import actuator_model
 from cfb_pin.validation.responses import simulate_condition, step_halving
