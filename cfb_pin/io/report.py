@@ -25,9 +25,9 @@ from ..model.problem import Problem, Weights
 from ..optim.config import config_from_dict
 from ..optim.selection import com_offsets
 from .atomic import write_json_atomic, write_text_atomic
-from .results import parameter_table, table_latex, table_markdown
+from .results import parameter_table, scan_table_rows, table_latex, table_markdown
 
-__all__ = ["ResultsFolder", "ResponseSeries", "Report", "load_results", "load_responses", "scan_rows", "build_report"]
+__all__ = ["ResultsFolder", "ResponseSeries", "Report", "load_results", "load_responses", "build_report"]
 
 
 @dataclass(frozen=True)
@@ -66,36 +66,11 @@ def load_results(folder) -> ResultsFolder:
         if key not in document:
             raise ConfigError(f"{path} has no '{key}' key: not a cfb_pin results file", key=key, value=str(path))
     problem = config_from_dict(document["problem"]).problem
-    w = document["weights"]
-    problem = problem.replace(weights=Weights(w["torque"], w["inertia"], w["mass"]))
+    problem = problem.replace(weights=Weights.coerce(document["weights"]))
     torque_only = None
     if document.get("kind") == "scan" and document.get("scan", {}).get("torque_only"):
         torque_only = Design.from_dict(document["scan"]["torque_only"]["design"])
     return ResultsFolder(folder, document, problem, Design.from_dict(document["design"]), torque_only)
-
-
-def scan_rows(document: dict) -> list[dict]:
-    """One row per scan combination (weights, E_T, I_mean, M, d_G, J, selected) from a scan results.json."""
-    scan = document["scan"]
-    selected = scan["selection"]["index"]
-    rows = []
-    for i, entry in enumerate(scan["entries"]):
-        w_t, w_i, w_m = entry["weights"]
-        m = entry["metrics"]
-        rows.append(
-            {
-                "w_T": w_t,
-                "w_I": w_i,
-                "w_M": w_m,
-                "E_T": m["E_T"],
-                "I_mean": m["I_mean"],
-                "M": m["M"],
-                "d_G": m["d_G"],
-                "J": m["J"],
-                "selected": i == selected,
-            }
-        )
-    return rows
 
 
 @dataclass(frozen=True)
@@ -195,7 +170,8 @@ def build_report(results_folder, out=None, validation=None) -> Report:
     files.append(write_text_atomic(out / "table2.tex", table_latex(rows)))
 
     if results.is_scan:
-        combos = scan_rows(results.document)
+        scan = results.document["scan"]
+        combos = scan_table_rows(scan["entries"], scan["selection"])
         save(
             plots.plot_weight_heatmaps(combos),
             "heatmaps",

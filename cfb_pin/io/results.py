@@ -16,6 +16,7 @@ from __future__ import annotations
 import csv
 import io
 import platform
+from collections.abc import Mapping
 from pathlib import Path
 
 import casadi as ca
@@ -254,16 +255,28 @@ def torque_figure(stem, evaluation: Evaluation, others: dict | None = None, titl
 
 
 def scan_table_rows(entries, selection) -> list[dict]:
-    """One row per scan combination: weights, metrics, kept, score, selected."""
+    """One row per scan combination: weights, metrics, kept, score, selected.
+
+    Args:
+        entries: The scan entries (:class:`cfb_pin.optim.scan.ScanEntry`), or their stored records (the
+            ``scan.entries`` of a results.json: ``weights`` and ``metrics`` keys).
+        selection: The :class:`cfb_pin.optim.selection.Selection`, or its stored form (``scan.selection``).
+    """
+
+    def field(item, name):
+        return item[name] if isinstance(item, Mapping) else getattr(item, name)
+
+    index, kept, scores = (field(selection, name) for name in ("index", "kept", "scores"))
     rows = []
     for i, entry in enumerate(entries):
-        m = entry.metrics
-        score = selection.scores[i]
+        m = field(entry, "metrics")
+        weights = Weights.coerce(field(entry, "weights"))
+        score = scores[i]
         rows.append(
             {
-                "w_T": entry.weights.torque,
-                "w_I": entry.weights.inertia,
-                "w_M": entry.weights.mass,
+                "w_T": weights.torque,
+                "w_I": weights.inertia,
+                "w_M": weights.mass,
                 "E_T": m["E_T"],
                 "max_torque_error": m.get("max_torque_error"),
                 "I_mean": m["I_mean"],
@@ -271,9 +284,9 @@ def scan_table_rows(entries, selection) -> list[dict]:
                 "d_G": m["d_G"],
                 "J": m["J"],
                 "feasible": bool(m["feasible"]),
-                "kept": bool(selection.kept[i]),
-                "score": float(score) if np.isfinite(score) else None,
-                "selected": i == selection.index,
+                "kept": bool(kept[i]),
+                "score": float(score) if score is not None and np.isfinite(score) else None,
+                "selected": i == index,
             }
         )
     return rows
@@ -343,8 +356,7 @@ def write_results(
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    w = record["weights"]
-    weights = Weights(w["torque"], w["inertia"], w["mass"])
+    weights = Weights.coerce(record["weights"])
     problem = problem.replace(weights=weights)
     design = Design.from_dict(record["design"])
     evaluation = evaluate(design, problem)

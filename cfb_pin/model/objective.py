@@ -15,6 +15,7 @@ import numpy as np
 from .geometry import installation, installation_from_vector, pose, safe_norm, unpack
 from .mass_properties import centre_of_mass, components, equivalent_inertia, gear_hole_margin, total_mass
 from .problem import PROBLEM_PARAMETER_NAMES
+from .problem import problem_parameter as _param
 from .torque import branch_stiffness, branch_torque
 
 __all__ = [
@@ -92,10 +93,6 @@ METRIC_NAMES = (
     "feasible",
     "penalized",
 )
-
-
-def _param(params, name):
-    return params[PROBLEM_PARAMETER_NAMES.index(name)]
 
 
 @functools.cache

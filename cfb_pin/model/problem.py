@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._checks import NON_NEGATIVE, POSITIVE, check_number
 from ..errors import ConfigError
 from .design import DEFAULT_BOUNDS, Bounds
 from .geometry import DEAD_POINT_ANGLE
@@ -15,6 +17,7 @@ from .mass_properties import Material
 from .target import PAPER_TARGET, PAPER_WORKSPACE, Target, Workspace, target_from_table
 
 __all__ = [
+    "problem_parameter",
     "Weights",
     "Scales",
     "Constraints",
@@ -28,17 +31,7 @@ __all__ = [
 
 
 def _finite(key, value, *, positive=False, nonnegative=False):
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, (int, float, np.floating, np.integer))
-        or not math.isfinite(value)
-    ):
-        raise ConfigError(f"{key} must be a finite number, got {value!r}", key=key, value=value)
-    if positive and not value > 0:
-        raise ConfigError(f"{key} must be > 0, got {value!r}", key=key, value=value)
-    if nonnegative and value < 0:
-        raise ConfigError(f"{key} must be >= 0, got {value!r}", key=key, value=value)
-    return float(value)
+    return check_number(value, key, POSITIVE if positive else NON_NEGATIVE if nonnegative else None)
 
 
 @dataclass(frozen=True)
@@ -60,6 +53,30 @@ class Weights:
                 key="weights",
                 value=(self.torque, self.inertia, self.mass),
             )
+
+    @classmethod
+    def coerce(cls, value) -> Weights:
+        """Weights from Weights, a (w_T, w_I, w_M) sequence or a ``{torque, inertia, mass}`` mapping (a stored record).
+
+        Raises:
+            ConfigError: Not three weights, unknown keys, or weights that are not >= 0 and summing to 1.
+        """
+        if isinstance(value, Weights):
+            return value
+        if isinstance(value, Mapping):
+            unknown = sorted(set(value) - {"torque", "inertia", "mass"})
+            if unknown:
+                raise ConfigError(
+                    f"weights take the keys torque, inertia, mass; unknown: {', '.join(map(str, unknown))}",
+                    key="weights",
+                    value=dict(value),
+                )
+            return cls(**value)
+        return cls.from_sequence(value)
+
+    def to_dict(self) -> dict:
+        """``{torque, inertia, mass}`` (the stored form; :meth:`coerce` reads it back)."""
+        return {"torque": self.torque, "inertia": self.inertia, "mass": self.mass}
 
     @classmethod
     def from_sequence(cls, values) -> Weights:
@@ -197,6 +214,11 @@ PROBLEM_PARAMETER_NAMES = (
 )
 
 
+def problem_parameter(params, name: str):
+    """Entry ``name`` of a problem-parameter vector (numbers or CasADi), ordered as :data:`PROBLEM_PARAMETER_NAMES`."""
+    return params[PROBLEM_PARAMETER_NAMES.index(name)]
+
+
 @dataclass(frozen=True)
 class Problem:
     """Everything that defines a design problem except the optimizer settings.
@@ -234,6 +256,10 @@ class Problem:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
 
+    def weights_for(self, weights=None) -> Weights:
+        """``weights`` as :class:`Weights` (any form :meth:`Weights.coerce` reads), or this problem's when None."""
+        return self.weights if weights is None else Weights.coerce(weights)
+
     def parameters(self) -> np.ndarray:
         """Numeric parameters of the model, in the order of :data:`PROBLEM_PARAMETER_NAMES`."""
         c = self.constraints
@@ -264,7 +290,7 @@ class Problem:
             "target": self.target.to_dict(),
             "workspace": dataclasses.asdict(self.workspace),
             "material": dataclasses.asdict(self.material),
-            "weights": dataclasses.asdict(self.weights),
+            "weights": self.weights.to_dict(),
             "scales": dataclasses.asdict(self.scales),
             "constraints": dataclasses.asdict(self.constraints),
             "penalty": dataclasses.asdict(self.penalty),

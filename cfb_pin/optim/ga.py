@@ -47,7 +47,7 @@ from ..io.atomic import json_ready, write_bytes_atomic
 from ..model.design import PARAMETER_NAMES, Design
 from ..model.evaluator import BatchEvaluator
 from ..model.objective import CONSTRAINT_NAMES
-from ..model.problem import Problem, Weights
+from ..model.problem import Problem
 
 __all__ = [
     "GASettings",
@@ -244,10 +244,7 @@ class DesignProblem(PymooProblem):
         )
         self.design_problem = problem
         self.evaluator = evaluator if evaluator is not None else BatchEvaluator(problem, threads=1)
-        weights = problem.weights if weights is None else weights
-        if not isinstance(weights, Weights):
-            weights = Weights.from_sequence(weights)
-        self.weights = weights.as_tuple()
+        self.weights = problem.weights_for(weights).as_tuple()
         self._weights = np.array(self.weights)
 
     def _evaluate(self, X, out, *args, **kwargs):
@@ -486,8 +483,7 @@ class _Progress(Callback):
 
 def checkpoint_fingerprint(problem: Problem, weights, settings: GASettings, seed: int) -> str:
     """Identifies a GA run; a checkpoint is resumed only into a run with the same fingerprint."""
-    weights = weights if isinstance(weights, Weights) or weights is None else Weights.from_sequence(weights)
-    weights = problem.weights if weights is None else weights
+    weights = problem.weights_for(weights)
     text = json.dumps(
         json_ready(
             {

@@ -24,7 +24,8 @@ from ..model.evaluator import BatchEvaluator
 from ..model.geometry import installation, pose, unpack
 from ..model.mass_properties import gear_hole_margin
 from ..model.objective import CONSTRAINT_NAMES, LEAN_SAMPLE_OUTPUTS, METRIC_NAMES, design_metrics
-from ..model.problem import PROBLEM_PARAMETER_NAMES, Problem, Weights
+from ..model.problem import PROBLEM_PARAMETER_NAMES, Problem
+from ..model.problem import problem_parameter as _param
 from ..model.target import Workspace
 
 __all__ = [
@@ -53,10 +54,6 @@ SMOOTH_CONSTRAINT_GROUPS = (
     ("gear_hole", "r_h / r_p - 0.8", 1),
     ("torque_band", "tau_B_j - tau_ref_j - B and tau_ref_j - tau_B_j - B (N mm), per sample; only with a band", "2N"),
 )
-
-
-def _param(params, name):
-    return params[PROBLEM_PARAMETER_NAMES.index(name)]
 
 
 def smooth_constraints(x, params, per_sample, reference=None):
@@ -382,9 +379,7 @@ def polish(
         evaluator: A batch evaluator of ``problem`` to reuse.
     """
     settings = PolishSettings() if settings is None else settings
-    weights = problem.weights if weights is None else weights
-    if not isinstance(weights, Weights):
-        weights = Weights.from_sequence(weights)
+    weights = problem.weights_for(weights)
     w = np.array(weights.as_tuple())
     starts = np.atleast_2d(np.asarray(starts, dtype=float))
     evaluator = evaluator if evaluator is not None else BatchEvaluator(problem, threads=1)

@@ -119,9 +119,7 @@ def run_protocol(
         description: Label of the progress bar.
         checkpoint: Optional GA checkpoint file (see :func:`~cfb_pin.optim.ga.run_ga`).
     """
-    weights = problem.weights if weights is None else weights
-    if not isinstance(weights, Weights):
-        weights = Weights.from_sequence(weights)
+    weights = problem.weights_for(weights)
     polish_settings = PolishSettings() if polish_settings is None else polish_settings
     evaluator = evaluator if evaluator is not None else BatchEvaluator(problem, threads=1)
     start = time.perf_counter()

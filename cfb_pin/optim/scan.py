@@ -185,10 +185,9 @@ class ScanEntry:
     @classmethod
     def from_record(cls, record: dict) -> ScanEntry:
         """Entry from a stored record."""
-        w = record["weights"]
         return cls(
             name=record["name"],
-            weights=Weights(w["torque"], w["inertia"], w["mass"]),
+            weights=Weights.coerce(record["weights"]),
             seed=record["seed"],
             design=Design.from_dict(record["design"]),
             metrics=dict(record["metrics"]),

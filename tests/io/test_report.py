@@ -13,7 +13,8 @@ from cfb_pin.cli.optimize import main as optimize_main
 from cfb_pin.cli.report import main as report_main
 from cfb_pin.cli.validate import main as validate_main
 from cfb_pin.errors import ConfigError
-from cfb_pin.io.report import ResponseSeries, build_report, load_responses, scan_rows
+from cfb_pin.io.report import ResponseSeries, build_report, load_responses
+from cfb_pin.io.results import scan_table_rows
 from cfb_pin.model.antagonistic import output_torque
 from cfb_pin.model.evaluator import evaluate
 from cfb_pin.model.target import Workspace
@@ -199,7 +200,8 @@ def test_report_regenerates_every_figure_from_the_results(scan_folder, capsys):
     table = (figures / "table2.md").read_text()
     assert f"{results['design']['l1']:.3f}" in table and "[0, 0.5], step 0.1" in table
     assert "\\begin{tabular}" in (figures / "table2.tex").read_text()
-    assert len(scan_rows(results)) == len(entries) and sum(r["selected"] for r in scan_rows(results)) == 1
+    rows = scan_table_rows(entries, results["scan"]["selection"])
+    assert len(rows) == len(entries) and sum(r["selected"] for r in rows) == 1
     responses, mujoco = load_responses(validation)
     assert [r.name for r in responses] == ["single", "opposite", "same"] and mujoco == {}
 

@@ -50,7 +50,7 @@ def test_stiffness_range_target():
         ({"ga": {"populaton": 100}}, "ga.populaton", "accepts"),
         ({"bounds": {"l9": [1, 2]}}, "bounds.l9", "accepts"),
         ({"weights": {"torque": 0.5, "inertia": 0.2, "mass": 0.2}}, "weights", "sum to 1"),
-        ({"weights": [1.2, -0.2, 0.0]}, "weights.inertia", ">= 0"),
+        ({"weights": [1.2, -0.2, 0.0]}, "weights.inertia", "[0, inf)"),
         ({"weights": [0.9, 0.1]}, "weights", "three values"),
         ({"bounds": {"l1": [80.0, 40.0]}}, "bounds.l1", "lower 80.0 > upper 40.0"),
         ({"bounds": {"k": [0.01]}}, "bounds.k", "[lower, upper]"),
