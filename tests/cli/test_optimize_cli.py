@@ -64,7 +64,7 @@ def test_help_documents_every_option_with_units():
     "argv, message",
     [
         (["--weights", "0.5,0.3,0.3"], "weights must sum to 1"),
-        (["--weights", "1.2,-0.2,0"], "weights.inertia must be >= 0"),
+        (["--weights", "1.2,-0.2,0"], "weights.inertia must be in [0, inf)"),
         (["--weights", "0.5,0.5"], "weights takes 3 comma-separated numbers"),
         (["--target", "0,0"], "J_T = E_T / max|tau_ref| is undefined"),
         (["--stiffness-range", "100,200,0.5,0.5"], "preload_max"),

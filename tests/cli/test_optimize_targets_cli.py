@@ -74,7 +74,7 @@ def test_target_file_sets_the_workspace(tmp_path, capsys):
         (["--target", ""], "comma-separated numbers"),
         (["--stiffness-profile", "0,0"], "is zero at every sample"),
         (["--extrapolate"], "--extrapolate applies to --target-file or --stiffness-file"),
-        (["--torque-band", "-1"], "fit.torque_band must be > 0"),
+        (["--torque-band", "-1"], "fit.torque_band must be in (0, inf)"),
         (["--target-file", "missing.csv"], "missing.csv: no such file"),
     ],
 )
