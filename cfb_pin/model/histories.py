@@ -120,6 +120,23 @@ class QuinticRamp(History):
         }
 
 
+def _set_time_series(history, minimum: int, key: str, times_key: str) -> None:
+    """Check and store ``history.times`` (strictly increasing, s) and ``history.values``: >= ``minimum`` pairs."""
+    times = tuple(_finite(v, f"{key} time") for v in history.times)
+    values = tuple(_finite(v, f"{key} value") for v in history.values)
+    if len(times) < minimum or len(times) != len(values):
+        raise ConfigError(
+            f"{key} need at least {minimum} (time, value) pairs of equal length, got "
+            f"{len(times)} times and {len(values)} values",
+            key=key,
+            value=history.times,
+        )
+    if any(b <= a for a, b in zip(times[:-1], times[1:])):
+        raise ConfigError(f"{key} times must increase strictly, got {times}", key=times_key, value=times)
+    object.__setattr__(history, "times", times)
+    object.__setattr__(history, "values", values)
+
+
 @dataclass(frozen=True)
 class Waypoints(History):
     """Quintic rest-to-rest segments through waypoints (t_i, value_i): C2, at rest at every waypoint.
@@ -133,19 +150,7 @@ class Waypoints(History):
     values: tuple = ()
 
     def __post_init__(self):
-        times = tuple(_finite(v, "waypoint time") for v in self.times)
-        values = tuple(_finite(v, "waypoint value") for v in self.values)
-        if len(times) < 2 or len(times) != len(values):
-            raise ConfigError(
-                f"waypoints need at least 2 (time, value) pairs of equal length, got "
-                f"{len(times)} times and {len(values)} values",
-                key="waypoints",
-                value=self.times,
-            )
-        if any(b <= a for a, b in zip(times[:-1], times[1:])):
-            raise ConfigError(f"waypoint times must increase strictly, got {times}", key="waypoints.times", value=times)
-        object.__setattr__(self, "times", times)
-        object.__setattr__(self, "values", values)
+        _set_time_series(self, 2, "waypoints", "waypoints.times")
 
     def evaluate(self, t):
         t = np.asarray(t, dtype=float)
@@ -177,19 +182,7 @@ class SampledHistory(History):
     _moments: tuple = field(default=(), init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        times = tuple(_finite(v, "sample time") for v in self.times)
-        values = tuple(_finite(v, "sample value") for v in self.values)
-        if len(times) < 3 or len(times) != len(values):
-            raise ConfigError(
-                f"sampled history needs at least 3 (time, value) samples of equal length, got "
-                f"{len(times)} times and {len(values)} values",
-                key="samples",
-                value=self.times,
-            )
-        if any(b <= a for a, b in zip(times[:-1], times[1:])):
-            raise ConfigError("sample times must increase strictly", key="samples.t", value=times)
-        object.__setattr__(self, "times", times)
-        object.__setattr__(self, "values", values)
+        _set_time_series(self, 3, "samples", "samples.t")
         object.__setattr__(self, "_moments", tuple(self._second_derivatives()))
 
     def _second_derivatives(self) -> np.ndarray:

@@ -50,17 +50,7 @@ SAMPLE_OUTPUTS = (
     "com_y",
 )
 #: The subset the objective and constraints need (the lean function of the batch evaluator).
-LEAN_SAMPLE_OUTPUTS = (
-    "torque",
-    "discriminant",
-    "crossing_eq",
-    "crossing_op",
-    "sin_input",
-    "sin_coupler",
-    "equivalent_inertia",
-    "com_x",
-    "com_y",
-)
+LEAN_SAMPLE_OUTPUTS = ("torque",) + SAMPLE_OUTPUTS[SAMPLE_OUTPUTS.index("discriminant") :]
 
 #: Feasibility margins (<= 0 feasible), in order.
 CONSTRAINT_NAMES = (

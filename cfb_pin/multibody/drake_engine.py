@@ -223,19 +223,13 @@ def simulate_condition_drake(
         if step % every == 0 or step == steps:
             record(step * h)
     wall = _time.perf_counter() - start
-    count = len(records["time"])
-    return EngineResponse(
-        engine="drake",
-        name=condition.name,
-        time=np.array(records["time"]),
-        u1=np.array(records["u1"]),
-        u2=np.array(records["u2"]),
-        q=np.array(records["q"]),
-        loop_gap=np.array(records["gap"]),
-        loop_angle_gap=np.zeros(count),
-        time_step=h,
-        wall_time=wall,
-        settings={
+    return EngineResponse.from_records(
+        "drake",
+        condition.name,
+        records,
+        h,
+        wall,
+        {
             "solver": "SAP",
             "carrier_rotor_inertia_kgm2": CARRIER_ROTOR_INERTIA,
             "welds": "fixed joints (re-rooted), pins: ball constraints",

@@ -17,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ConfigError
+from .response import WallClock
 from .system import Accelerations, ConstrainedSystem
 
 __all__ = ["DEFAULT_TIME_STEP", "SimulationSettings", "SimulationResult", "simulate"]
@@ -62,7 +63,7 @@ class SimulationSettings:
 
 
 @dataclass(frozen=True)
-class SimulationResult:
+class SimulationResult(WallClock):
     """Recorded trajectory of a constrained simulation.
 
     Attributes:
@@ -90,11 +91,6 @@ class SimulationResult:
     time_step: float
     steps: int
     wall_time: float
-
-    @property
-    def simulated_per_wall_second(self) -> float:
-        """Simulated seconds per wall-clock second."""
-        return float(self.time[-1] - self.time[0]) / self.wall_time if self.wall_time > 0 else math.inf
 
 
 class _Inputs:

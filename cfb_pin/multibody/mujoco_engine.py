@@ -17,20 +17,26 @@ from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..description.mjcf import MjcfOptions, actuator_mjcf
-from ..description.parts import ACTUATOR_BRANCH_PREFIXES, CARRIER_JOINTS, OUTPUT_JOINT, ActuatorLayout
+from ..description.parts import (
+    ACTUATOR_BRANCH_PREFIXES,
+    CARRIER_JOINTS,
+    OLDHAM_WELD,
+    OUTPUT_JOINT,
+    PIN_LOOP,
+    ActuatorLayout,
+)
 from ..errors import ConfigError, OptionalDependencyError
 from ..model.conditions import Condition
 from ..model.design import Design
 from ..units import nmm_to_nm
+from .response import EngineResponse, rotation_angle
 
 __all__ = [
     "CARRIER_ARMATURE",
-    "MujocoResponse",
     "import_mujoco",
     "mujoco_available",
     "simulate_condition_mujoco",
@@ -59,58 +65,6 @@ def mujoco_available() -> bool:
     return True
 
 
-@dataclass(frozen=True)
-class MujocoResponse:
-    """MuJoCo trajectory of one condition.
-
-    Attributes:
-        name: Condition name.
-        time: Recorded times, s.
-        u1, u2: Carrier angles, rad.
-        q: Output angle, rad.
-        loop_gap: Largest gap of the connect/weld site pairs, m.
-        loop_angle_gap: Largest weld rotation residual, rad.
-        timestep: MuJoCo step, s.
-        integrator: MuJoCo integrator.
-        wall_time: Wall-clock time of the run, s.
-    """
-
-    name: str
-    time: np.ndarray
-    u1: np.ndarray
-    u2: np.ndarray
-    q: np.ndarray
-    loop_gap: np.ndarray
-    loop_angle_gap: np.ndarray
-    timestep: float
-    integrator: str
-    wall_time: float
-
-    @property
-    def simulated_per_wall_second(self) -> float:
-        """Simulated seconds per wall-clock second."""
-        return float(self.time[-1] - self.time[0]) / self.wall_time if self.wall_time > 0 else math.inf
-
-    def summary(self) -> dict:
-        """Scalar results (JSON-ready)."""
-        return {
-            "name": self.name,
-            "final_q": float(self.q[-1]),
-            "max_loop_gap_m": float(np.max(self.loop_gap)),
-            "max_loop_angle_gap_rad": float(np.max(self.loop_angle_gap)),
-            "timestep_s": self.timestep,
-            "integrator": self.integrator,
-            "wall_time_s": self.wall_time,
-            "simulated_seconds_per_wall_second": self.simulated_per_wall_second,
-        }
-
-
-def _angle_between(R1: np.ndarray, R2: np.ndarray) -> float:
-    """Rotation angle of R1^T R2, rad."""
-    cos = (np.trace(R1.T @ R2) - 1.0) / 2.0
-    return float(math.acos(max(-1.0, min(1.0, cos))))
-
-
 def simulate_condition_mujoco(
     design: Design,
     condition: Condition,
@@ -119,7 +73,7 @@ def simulate_condition_mujoco(
     options: MjcfOptions | None = None,
     record_interval: float = 1e-3,
     initial_positions: dict | None = None,
-) -> MujocoResponse:
+) -> EngineResponse:
     """Simulate ``condition`` on the MJCF of ``design`` in MuJoCo (carriers prescribed kinematically).
 
     Args:
@@ -144,84 +98,96 @@ def simulate_condition_mujoco(
             key="options.carrier_servo_gain",
             value=options.carrier_servo_gain,
         )
-    model = mujoco.MjModel.from_xml_string(actuator_mjcf(design, layout=layout, options=options))
-    data = mujoco.MjData(model)
+    run = _MujocoRun(mujoco, actuator_mjcf(design, layout=layout, options=options))
+    h = float(run.model.opt.timestep)
+    steps = max(1, int(math.ceil(condition.duration / h - 1e-9)))
+    every = max(1, int(round(record_interval / h)))
+    run.start(condition, initial_positions or {})
+    run.record(0.0)
+    start = _time.perf_counter()
+    for step in range(1, steps + 1):
+        run.step(condition, (step - 1) * h, step * h)
+        if step % every == 0 or step == steps:
+            mujoco.mj_kinematics(run.model, run.data)
+            run.record(step * h)
+    return EngineResponse.from_records(
+        "mujoco",
+        condition.name,
+        run.records,
+        h,
+        _time.perf_counter() - start,
+        {"integrator": options.integrator, "carrier_armature_kgm2": CARRIER_ARMATURE},
+    )
 
-    def joint(name):
-        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+
+class _MujocoRun:
+    """A MuJoCo model of the actuator with its carrier, output and loop-site indices, and the recorded samples."""
+
+    def __init__(self, mujoco, mjcf_text: str):
+        self.mujoco = mujoco
+        self.model = mujoco.MjModel.from_xml_string(mjcf_text)
+        self.data = mujoco.MjData(self.model)
+        carriers = [self.joint(n) for n in CARRIER_JOINTS]
+        self.out_q, self.out_v = self.joint(OUTPUT_JOINT)
+        self.cq = np.array([c[0] for c in carriers])
+        self.cv = np.array([c[1] for c in carriers])
+        self.model.dof_armature[self.cv] = CARRIER_ARMATURE
+        prefixes = ACTUATOR_BRANCH_PREFIXES
+        self.points = [(self.site(f"{p}{PIN_LOOP}_1"), self.site(f"{p}{PIN_LOOP}_2")) for p in prefixes]
+        self.welds = [(self.site(f"{p}{OLDHAM_WELD}_1"), self.site(f"{p}{OLDHAM_WELD}_2")) for p in prefixes]
+        self.records = {k: [] for k in ("time", "u1", "u2", "q", "gap", "angle")}
+
+    def joint(self, name: str) -> tuple[int, int]:
+        """(qpos address, dof address) of a joint."""
+        jid = self.mujoco.mj_name2id(self.model, self.mujoco.mjtObj.mjOBJ_JOINT, name)
         if jid < 0:
             raise ConfigError(f"the MJCF has no joint '{name}'", key="joint", value=name)
-        return int(model.jnt_qposadr[jid]), int(model.jnt_dofadr[jid])
+        return int(self.model.jnt_qposadr[jid]), int(self.model.jnt_dofadr[jid])
 
-    carriers = [joint(n) for n in CARRIER_JOINTS]
-    out_q, out_v = joint(OUTPUT_JOINT)
-    cq = np.array([c[0] for c in carriers])
-    cv = np.array([c[1] for c in carriers])
-    model.dof_armature[cv] = CARRIER_ARMATURE
-
-    def site(name):
-        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name)
+    def site(self, name: str) -> int:
+        """Index of a site."""
+        sid = self.mujoco.mj_name2id(self.model, self.mujoco.mjtObj.mjOBJ_SITE, name)
         if sid < 0:
             raise ConfigError(f"the MJCF has no site '{name}'", key="site", value=name)
         return sid
 
-    points = [(site(f"{p}hinge_Q_1"), site(f"{p}hinge_Q_2")) for p in ACTUATOR_BRANCH_PREFIXES]
-    welds = [(site(f"{p}oldham_weld_1"), site(f"{p}oldham_weld_2")) for p in ACTUATOR_BRANCH_PREFIXES]
-
-    def inputs(t):
+    @staticmethod
+    def _carriers(condition: Condition, t: float):
         (u1, du1, ddu1), (u2, du2, ddu2) = condition.inputs(t)
         return np.array([u1, u2], dtype=float), np.array([du1, du2], dtype=float), np.array([ddu1, ddu2], dtype=float)
 
-    h = float(model.opt.timestep)
-    steps = max(1, int(math.ceil(condition.duration / h - 1e-9)))
-    every = max(1, int(round(record_interval / h)))
-    for name, value in (initial_positions or {}).items():
-        data.qpos[joint(name)[0]] = value
-    u, du, _ = inputs(0.0)
-    data.qpos[cq], data.qvel[cv] = u, du
-    mujoco.mj_forward(model, data)
-    records = {k: [] for k in ("time", "u1", "u2", "q", "gap", "angle")}
+    def start(self, condition: Condition, positions: dict):
+        """The initial state: ``positions`` by joint name, the carriers at u(0), u'(0)."""
+        for name, value in positions.items():
+            self.data.qpos[self.joint(name)[0]] = value
+        u, du, _ = self._carriers(condition, 0.0)
+        self.data.qpos[self.cq], self.data.qvel[self.cv] = u, du
+        self.mujoco.mj_forward(self.model, self.data)
 
-    def record(t):
-        gap = max(float(np.linalg.norm(data.site_xpos[a] - data.site_xpos[b])) for a, b in points + welds)
-        angle = max(_angle_between(data.site_xmat[a].reshape(3, 3), data.site_xmat[b].reshape(3, 3)) for a, b in welds)
-        records["time"].append(t)
-        records["u1"].append(float(data.qpos[cq[0]]))
-        records["u2"].append(float(data.qpos[cq[1]]))
-        records["q"].append(float(data.qpos[out_q]))
-        records["gap"].append(gap)
-        records["angle"].append(angle)
-
-    record(0.0)
-    start = _time.perf_counter()
-    for step in range(1, steps + 1):
-        t = (step - 1) * h
-        _, _, ddu = inputs(t)
+    def step(self, condition: Condition, t: float, t_next: float):
+        """One MuJoCo step from t, the carriers driven by armature * u''(t), then set to u(t_next), u'(t_next)."""
+        data = self.data
+        _, _, ddu = self._carriers(condition, t)
         data.qfrc_applied[:] = 0.0
-        data.qfrc_applied[cv] = CARRIER_ARMATURE * ddu
-        data.qfrc_applied[out_v] = nmm_to_nm(float(condition.load(t)))
-        mujoco.mj_step(model, data)
-        u, du, _ = inputs(step * h)
-        data.qpos[cq], data.qvel[cv] = u, du
-        if step % every == 0 or step == steps:
-            mujoco.mj_kinematics(model, data)
-            record(step * h)
-    wall = _time.perf_counter() - start
-    return MujocoResponse(
-        name=condition.name,
-        time=np.array(records["time"]),
-        u1=np.array(records["u1"]),
-        u2=np.array(records["u2"]),
-        q=np.array(records["q"]),
-        loop_gap=np.array(records["gap"]),
-        loop_angle_gap=np.array(records["angle"]),
-        timestep=h,
-        integrator=options.integrator,
-        wall_time=wall,
-    )
+        data.qfrc_applied[self.cv] = CARRIER_ARMATURE * ddu
+        data.qfrc_applied[self.out_v] = nmm_to_nm(float(condition.load(t)))
+        self.mujoco.mj_step(self.model, data)
+        u, du, _ = self._carriers(condition, t_next)
+        data.qpos[self.cq], data.qvel[self.cv] = u, du
+
+    def record(self, t: float):
+        """Append the carriers, the output and the largest loop gaps at t."""
+        data = self.data
+        gap = max(float(np.linalg.norm(data.site_xpos[a] - data.site_xpos[b])) for a, b in self.points + self.welds)
+        angle = max(
+            rotation_angle(data.site_xmat[a].reshape(3, 3), data.site_xmat[b].reshape(3, 3)) for a, b in self.welds
+        )
+        values = (t, data.qpos[self.cq[0]], data.qpos[self.cq[1]], data.qpos[self.out_q], gap, angle)
+        for key, value in zip(self.records, values):
+            self.records[key].append(float(value))
 
 
-def compare_responses(time, q, response: MujocoResponse) -> dict:
+def compare_responses(time, q, response: EngineResponse) -> dict:
     """Difference between another engine's q(t) and MuJoCo's (interpolated onto ``time``), rad.
 
     Returns:

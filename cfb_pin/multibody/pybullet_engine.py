@@ -36,7 +36,7 @@ from ..io.atomic import write_text_atomic
 from ..model.conditions import Condition
 from ..model.design import Design
 from ..units import nmm_to_nm
-from .response import EngineResponse
+from .response import EngineResponse, rotation_angle
 
 __all__ = [
     "DEFAULT_TIME_STEP",
@@ -279,8 +279,7 @@ def loop_gaps(model: PybulletModel) -> tuple[float, float]:
         f1, f2 = link_point(model, closure.link1, closure.frame1), link_point(model, closure.link2, closure.frame2)
         gap = max(gap, float(np.linalg.norm(f1[:3, 3] - f2[:3, 3])))
         if closure.kind == "fixed":
-            cosine = (np.trace(f1[:3, :3].T @ f2[:3, :3]) - 1.0) / 2.0
-            angle = max(angle, math.acos(max(-1.0, min(1.0, cosine))))
+            angle = max(angle, rotation_angle(f1[:3, :3], f2[:3, :3]))
     return gap, angle
 
 
@@ -357,18 +356,13 @@ def _run(p, model, condition, record_interval, positions, velocities) -> EngineR
         if step % every == 0 or step == steps:
             record(step * h)
     wall = _time.perf_counter() - start
-    return EngineResponse(
-        engine="pybullet",
-        name=condition.name,
-        time=np.array(records["time"]),
-        u1=np.array(records["u1"]),
-        u2=np.array(records["u2"]),
-        q=np.array(records["q"]),
-        loop_gap=np.array(records["gap"]),
-        loop_angle_gap=np.array(records["angle"]),
-        time_step=h,
-        wall_time=wall,
-        settings={
+    return EngineResponse.from_records(
+        "pybullet",
+        condition.name,
+        records,
+        h,
+        wall,
+        {
             "constraints": "createConstraint (point2point pins, fixed welds)",
             "max_constraint_force_N": MAX_CONSTRAINT_FORCE,
             "springs": "applyExternalForce each step",

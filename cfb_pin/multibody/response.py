@@ -1,21 +1,37 @@
-"""One engine's trajectory of one input condition (Drake, PyBullet), in the shape the cross-engine table reads."""
+"""One engine's trajectory of one input condition (MuJoCo, Drake, PyBullet), as the cross-engine table reads it."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["EngineResponse"]
+__all__ = ["WallClock", "EngineResponse", "rotation_angle"]
+
+
+class WallClock:
+    """Mixin of recorded runs with ``time`` (recorded times, s) and ``wall_time`` (s)."""
+
+    @property
+    def simulated_per_wall_second(self) -> float:
+        """Simulated seconds per wall-clock second."""
+        return float(self.time[-1] - self.time[0]) / self.wall_time if self.wall_time > 0 else math.inf
+
+
+def rotation_angle(R1: np.ndarray, R2: np.ndarray) -> float:
+    """Angle of the rotation R1^T R2 (how far a weld is open), rad."""
+    cosine = (np.trace(np.asarray(R1).T @ np.asarray(R2)) - 1.0) / 2.0
+    return float(math.acos(max(-1.0, min(1.0, cosine))))
 
 
 @dataclass(frozen=True)
-class EngineResponse:
+class EngineResponse(WallClock):
     """Recorded trajectory of the actuator under one condition in one engine (SI).
 
     Attributes:
-        engine: Engine name (``drake``, ``pybullet``).
+        engine: Engine name (``mujoco``, ``drake``, ``pybullet``).
         name: Condition name.
         time: Recorded times, s.
         u1, u2: Carrier angles, rad.
@@ -39,10 +55,26 @@ class EngineResponse:
     wall_time: float
     settings: dict = field(default_factory=dict)
 
-    @property
-    def simulated_per_wall_second(self) -> float:
-        """Simulated seconds per wall-clock second."""
-        return float(self.time[-1] - self.time[0]) / self.wall_time if self.wall_time > 0 else math.inf
+    @classmethod
+    def from_records(
+        cls, engine: str, name: str, records: Mapping, time_step: float, wall_time: float, settings: dict
+    ) -> EngineResponse:
+        """From lists of recorded samples under the keys ``time``, ``u1``, ``u2``, ``q``, ``gap`` and, where the
+        engine measures weld rotations, ``angle`` (zeros otherwise)."""
+        count = len(records["time"])
+        return cls(
+            engine=engine,
+            name=name,
+            time=np.array(records["time"]),
+            u1=np.array(records["u1"]),
+            u2=np.array(records["u2"]),
+            q=np.array(records["q"]),
+            loop_gap=np.array(records["gap"]),
+            loop_angle_gap=np.array(records["angle"]) if "angle" in records else np.zeros(count),
+            time_step=float(time_step),
+            wall_time=float(wall_time),
+            settings=dict(settings),
+        )
 
     def summary(self) -> dict:
         """Scalar results (JSON-ready)."""

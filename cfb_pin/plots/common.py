@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import matplotlib.pyplot as plt
+
+from ..io.atomic import write_bytes_atomic
 
 __all__ = ["STYLE", "new_figure", "save_figure"]
 
@@ -30,14 +33,13 @@ def new_figure(*args, **kwargs):
 
 
 def save_figure(figure, stem, formats=("png", "pdf")) -> list[Path]:
-    """Save ``figure`` as ``stem.png`` and ``stem.pdf`` (folders created), close it, return the paths."""
+    """Save ``figure`` as ``stem.png`` and ``stem.pdf`` (atomically, folders created), close it, return the paths."""
     stem = Path(stem)
-    stem.parent.mkdir(parents=True, exist_ok=True)
     paths = []
     with plt.rc_context(STYLE):
         for extension in formats:
-            path = stem.with_suffix(f".{extension}")
-            figure.savefig(path, metadata={"CreationDate": None} if extension == "pdf" else None)
-            paths.append(path)
+            buffer = io.BytesIO()
+            figure.savefig(buffer, format=extension, metadata={"CreationDate": None} if extension == "pdf" else None)
+            paths.append(write_bytes_atomic(stem.with_suffix(f".{extension}"), buffer.getvalue()))
     plt.close(figure)
     return paths

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
+from ..io.atomic import write_bytes_atomic
 from ..model.design import Design
 from ..model.geometry import installation, pose
 from ..model.mass_properties import gear_radii
@@ -160,7 +163,10 @@ def animate_flexion(design: Design, path, flexions=None, fps: int = 15):
         return []
 
     animation = FuncAnimation(figure, update, frames=len(frames), blit=False)
-    animation.save(str(path), writer=PillowWriter(fps=fps))
+    with tempfile.TemporaryDirectory(prefix="cfb_pin_gif_") as folder:
+        scratch = Path(folder) / "flexion.gif"  # Pillow writes to a file name; the result is moved in atomically
+        animation.save(str(scratch), writer=PillowWriter(fps=fps))
+        path = write_bytes_atomic(path, scratch.read_bytes())
     import matplotlib.pyplot as plt
 
     plt.close(figure)

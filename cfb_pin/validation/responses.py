@@ -8,7 +8,6 @@ Each condition runs through :func:`cfb_pin.multibody.integrate.simulate` with th
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,6 +15,7 @@ import numpy as np
 from ..model.antagonistic import branch_curve, reference_response
 from ..model.conditions import PAPER_RESPONSES, Condition
 from ..multibody.integrate import SimulationResult, SimulationSettings, simulate
+from ..multibody.response import WallClock
 from ..units import nm_to_nmm, nmm_to_nm
 from .models import CARRIER_JOINTS, OUTPUT_JOINT, ActuatorModel, OutputDynamics, output_dynamics
 
@@ -29,7 +29,7 @@ __all__ = [
 
 
 @dataclass(frozen=True)
-class ConditionReport:
+class ConditionReport(WallClock):
     """Multibody response to one input condition, beside the analytic reference.
 
     Attributes:
@@ -79,11 +79,6 @@ class ConditionReport:
     def error(self) -> np.ndarray:
         """q - q_reference, rad."""
         return self.q - self.q_reference
-
-    @property
-    def simulated_per_wall_second(self) -> float:
-        """Simulated seconds per wall-clock second."""
-        return float(self.time[-1] - self.time[0]) / self.wall_time if self.wall_time > 0 else math.inf
 
     def summary(self) -> dict:
         """Scalar results (JSON-ready)."""
