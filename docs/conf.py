@@ -43,7 +43,7 @@ napoleon_google_docstring = True
 napoleon_numpy_docstring = False
 napoleon_use_ivar = True
 
-# The three notebooks, executed at build time (the repository keeps them output-free).
+# The notebooks, executed at build time (the repository keeps them output-free).
 _NOTEBOOKS = DOCS / "notebooks"
 shutil.rmtree(_NOTEBOOKS, ignore_errors=True)
 _NOTEBOOKS.mkdir()

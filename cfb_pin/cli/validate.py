@@ -78,7 +78,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--sweep-samples",
         type=int,
         default=200,
-        help="flexion samples of the quasi-static sweep over [0, 1] rad (default 200)",
+        help="flexion samples of the quasi-static sweep over the workspace of a results.json DESIGN (against its "
+        "target), else over [0, 1] rad against the paper's target (default 200)",
     )
     parser.add_argument("--no-sweep", action="store_true", help="skip the quasi-static sweep")
     parser.add_argument("--no-energy", action="store_true", help="skip the energy check")
@@ -245,6 +246,25 @@ def format_table(report, mujoco=None) -> str:
     return "\n".join(lines)
 
 
+def _sweep_target(design_arg: str, samples: int):
+    """The target and workspace of the sweep: a results file's (or folder's) problem, else the paper's."""
+    from ..model.target import PAPER_TARGET
+    from ..optim.config import config_from_dict
+
+    path = Path(design_arg)
+    path = path / "results.json" if path.is_dir() else path
+    document = None
+    if path.is_file() and path.suffix == ".json":
+        try:
+            document = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+            document = None  # load_design reports an unreadable file
+    if isinstance(document, dict) and isinstance(document.get("problem"), dict):
+        problem = config_from_dict(document["problem"]).problem
+        return problem.target, Workspace(problem.workspace.start, problem.workspace.stop, samples)
+    return PAPER_TARGET, Workspace(0.0, 1.0, samples)
+
+
 def main(argv=None) -> int:
     """Entry point; returns the process exit code (0 success, 2 bad input)."""
     args = build_parser().parse_args(argv)
@@ -261,7 +281,7 @@ def main(argv=None) -> int:
         layout = ActuatorLayout() if args.output_damping is None else ActuatorLayout(output_damping=args.output_damping)
         settings = SimulationSettings(time_step=args.time_step, record_interval=args.record_interval)
         conditions = _conditions(args)
-        workspace = Workspace(0.0, 1.0, args.sweep_samples)
+        target, workspace = _sweep_target(args.design, args.sweep_samples)
         report = validate_design(
             design,
             conditions,
@@ -271,6 +291,7 @@ def main(argv=None) -> int:
             energy=not args.no_energy,
             convergence=args.check_convergence,
             workspace=workspace,
+            target=target,
             progress=say,
         )
         if args.engines is not None and args.mujoco == "auto":

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from cfb_pin.cli.optimize import build_parser, main
+from cfb_pin.cli.validate import main as validate
 from cfb_pin.io.atomic import read_json
 from cfb_pin.model.target import SampledTarget
 
@@ -62,6 +63,27 @@ def test_target_file_sets_the_workspace(tmp_path, capsys):
     assert SampledTarget.from_csv(csv) == SampledTarget(tuple(target["flexion"]), tuple(target["torque"]))
     assert document["problem"]["fit"]["norm"] == "minimax"
     assert f"11 torque samples from {csv} (lines 2-12), PCHIP" in capsys.readouterr().out
+    # validate's quasi-static sweep compares the multibody torque with this results file's own target
+    conditions = tmp_path / "conditions.json"
+    conditions.write_text('[{"name": "hold", "u1": 0.1, "u2": 0.0, "duration": 0.01}]')
+    argv = [
+        str(out / "results.json"),
+        "--out",
+        str(tmp_path / "v"),
+        "--conditions",
+        str(conditions),
+        "--no-energy",
+        "--mujoco",
+        "off",
+        "--sweep-samples",
+        "6",
+        "--no-figures",
+        "--quiet",
+    ]
+    assert validate(argv) == 0
+    series = read_json(tmp_path / "v" / "validation.json")["sweep"]["series"]
+    expected = SampledTarget.from_csv(csv).torque(np.linspace(0.0, 1.0, 6))
+    np.testing.assert_allclose(series["target_torque"], expected, rtol=1e-12)
 
 
 @pytest.mark.parametrize(
