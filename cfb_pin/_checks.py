@@ -10,7 +10,7 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["Interval", "POSITIVE", "NON_NEGATIVE", "UNIT_INTERVAL", "check_number", "check_integer"]
+__all__ = ["Interval", "POSITIVE", "NON_NEGATIVE", "UNIT_INTERVAL", "check_number", "check_integer", "check_flag"]
 
 _NUMBER_TYPES = (int, float, np.integer, np.floating)
 
@@ -120,3 +120,14 @@ def check_integer(
     if not interval.contains(value):
         raise error(f"{key} must be an integer in {allowed}, got {value}{tail}", key, value, allowed)
     return int(value)
+
+
+def check_flag(value, key: str, *, error: ErrorFactory = _config_error) -> bool:
+    """``value`` if it is a bool (true or false in a TOML/JSON file).
+
+    Raises:
+        The factory's exception, naming ``key`` and the value.
+    """
+    if not isinstance(value, (bool, np.bool_)):
+        raise error(f"{key} must be true or false, got {value!r}", key, value, "true or false")
+    return bool(value)

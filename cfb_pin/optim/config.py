@@ -28,10 +28,7 @@ from ..model.target import (
     Workspace,
     target_from_table,
 )
-from .ga import GASettings
-from .polish import PolishSettings
-from .scan import ScanSettings
-from .selection import SelectionSettings
+from .settings import GASettings, PolishSettings, ScanSettings, SelectionSettings
 
 if sys.version_info >= (3, 11):
     import tomllib

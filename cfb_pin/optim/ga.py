@@ -28,7 +28,7 @@ import json
 import math
 import pickle
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -42,12 +42,14 @@ from pymoo.operators.mutation.pm import mut_pm
 from pymoo.optimize import minimize
 from pymoo.termination.max_gen import MaximumGenerationTermination
 
+from .._checks import check_integer
 from ..errors import ConfigError
 from ..io.atomic import json_ready, write_bytes_atomic
 from ..model.design import PARAMETER_NAMES, Design
 from ..model.evaluator import BatchEvaluator
 from ..model.objective import CONSTRAINT_NAMES
 from ..model.problem import Problem
+from .settings import GASettings
 
 __all__ = [
     "GASettings",
@@ -59,93 +61,6 @@ __all__ = [
     "checkpoint_fingerprint",
     "run_ga",
 ]
-
-
-def _check_int(key, value, low, high=None):
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, (int, np.integer))
-        or value < low
-        or (high is not None and value > high)
-    ):
-        allowed = f">= {low}" if high is None else f"in [{low}, {high}]"
-        raise ConfigError(f"ga.{key} must be an integer {allowed}, got {value!r}", key=f"ga.{key}", value=value)
-    return int(value)
-
-
-def _check_float(key, value, low, high, *, low_open=False):
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, (int, float, np.floating, np.integer))
-        or not math.isfinite(value)
-        or value < low
-        or value > high
-        or (low_open and value == low)
-    ):
-        bracket = "(" if low_open else "["
-        raise ConfigError(
-            f"ga.{key} must be a number in {bracket}{low:g}, {high:g}], got {value!r}", key=f"ga.{key}", value=value
-        )
-    return float(value)
-
-
-@dataclass(frozen=True)
-class GASettings:
-    """Settings of the genetic search (defaults: the paper's, MODEL.md s. 9).
-
-    Attributes:
-        population: Designs per generation (paper: 260).
-        generations: Maximum number of generations, the initial population counting as the first
-            (paper: 3500), so at most ``population * generations`` evaluations.
-        stall_generations: Stop when the best feasible J changed by less than ``ftol`` over this many
-            generations (paper: 600).
-        ftol: Absolute stall tolerance on J (paper: 1e-8).
-        crossover_probability: Probability that a mating pair is recombined by SBX (else copied).
-        crossover_eta: SBX distribution index (larger: children closer to the parents).
-        mutation_eta: Polynomial mutation distribution index.
-        mutation_probability: Probability of mutating each free variable; None: 1 / (free variables).
-    """
-
-    population: int = 260
-    generations: int = 3500
-    stall_generations: int = 600
-    ftol: float = 1e-8
-    crossover_probability: float = 0.9
-    crossover_eta: float = 15.0
-    mutation_eta: float = 20.0
-    mutation_probability: float | None = None
-
-    def __post_init__(self):
-        object.__setattr__(self, "population", _check_int("population", self.population, 4, 1_000_000))
-        object.__setattr__(self, "generations", _check_int("generations", self.generations, 1))
-        object.__setattr__(self, "stall_generations", _check_int("stall_generations", self.stall_generations, 1))
-        object.__setattr__(self, "ftol", _check_float("ftol", self.ftol, 0.0, 1.0))
-        object.__setattr__(
-            self, "crossover_probability", _check_float("crossover_probability", self.crossover_probability, 0.0, 1.0)
-        )
-        object.__setattr__(
-            self, "crossover_eta", _check_float("crossover_eta", self.crossover_eta, 0.0, 1000.0, low_open=True)
-        )
-        object.__setattr__(
-            self, "mutation_eta", _check_float("mutation_eta", self.mutation_eta, 0.0, 1000.0, low_open=True)
-        )
-        if self.mutation_probability is not None:
-            object.__setattr__(
-                self, "mutation_probability", _check_float("mutation_probability", self.mutation_probability, 0.0, 1.0)
-            )
-
-    @classmethod
-    def quick(cls) -> GASettings:
-        """A small GA for a first look (60 designs, at most 300 generations, stall 100)."""
-        return cls(population=60, generations=300, stall_generations=100)
-
-    def replace(self, **changes) -> GASettings:
-        """A copy with some settings changed (validated again)."""
-        return GASettings(**{**asdict(self), **changes})
-
-    def to_dict(self) -> dict:
-        """JSON-ready settings."""
-        return asdict(self)
 
 
 @dataclass(frozen=True)
@@ -281,7 +196,7 @@ class ArrayGA(Algorithm):
         super().__init__(**kwargs)
         self.settings = GASettings() if settings is None else settings
         self.checkpoint = None if checkpoint is None else Path(checkpoint)
-        self.checkpoint_every = _check_int("checkpoint_every", checkpoint_every, 1)
+        self.checkpoint_every = check_integer(checkpoint_every, "ga.checkpoint_every", 1)
         self.fingerprint = fingerprint
         self.resumed_generations = 0
         self.X = self.F = self.G = self.CV = None

@@ -36,7 +36,8 @@ from ..model.problem import PAPER_WEIGHTS, Problem
 from .epsilon import anchor_tasks, converged, epsilon_grid, grid_tasks, solve_task, weighted_tasks
 from .front import merge_front
 from .nsga import NSGAResult, run_nsga
-from .polish import PolishSettings, bounded_nlp
+from .polish import bounded_nlp
+from .settings import PolishSettings
 
 __all__ = [
     "STAGES_FOLDER",

@@ -13,12 +13,11 @@ from __future__ import annotations
 import functools
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
-from ..errors import ConfigError
 from ..model.design import N_PARAMETERS, Design
 from ..model.evaluator import BatchEvaluator
 from ..model.geometry import installation, pose, unpack
@@ -27,6 +26,7 @@ from ..model.objective import CONSTRAINT_NAMES, LEAN_SAMPLE_OUTPUTS, METRIC_NAME
 from ..model.problem import PROBLEM_PARAMETER_NAMES, Problem
 from ..model.problem import problem_parameter as _param
 from ..model.target import Workspace
+from .settings import PolishSettings
 
 __all__ = [
     "SMOOTH_CONSTRAINT_GROUPS",
@@ -107,62 +107,6 @@ def smooth_constraints(x, params, per_sample, reference=None):
     for name in names:
         groups += [CONSTRAINT_NAMES.index(name)] * sizes.get(name, counts[name])
     return ca.vertcat(*[blocks[name] for name in names]), np.array(groups)
-
-
-@dataclass(frozen=True)
-class PolishSettings:
-    """IPOPT settings of the polishing step.
-
-    Attributes:
-        enabled: Polish at all (False: the GA's best is the result).
-        starts: Number of starts: the GA's best and up to ``starts - 1`` of its best distinct designs.
-        max_iterations: IPOPT ``max_iter``.
-        tolerance: IPOPT ``tol`` (and ``acceptable_tol`` x 100).
-        constraint_tolerance: IPOPT ``constr_viol_tol``.
-        feasibility_tolerance: A polished design is feasible if every smooth row is <= this.
-        constraint_margin: The NLP asks for g <= -margin, so that a converged design is strictly
-            feasible for the evaluator too.
-        bound_snap: Variables within this fraction of their range from a bound are put on the bound
-            when that keeps the design feasible and J no larger (0: never).
-    """
-
-    enabled: bool = True
-    starts: int = 3
-    max_iterations: int = 500
-    tolerance: float = 1e-10
-    constraint_tolerance: float = 1e-10
-    feasibility_tolerance: float = 1e-8
-    constraint_margin: float = 1e-9
-    bound_snap: float = 1e-7
-
-    def __post_init__(self):
-        if not isinstance(self.enabled, bool):
-            raise ConfigError(
-                f"polish.enabled must be true or false, got {self.enabled!r}", key="polish.enabled", value=self.enabled
-            )
-        for key, low in (("starts", 1), ("max_iterations", 1)):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-                raise ConfigError(
-                    f"polish.{key} must be an integer >= {low}, got {value!r}", key=f"polish.{key}", value=value
-                )
-            object.__setattr__(self, key, int(value))
-        for key in ("tolerance", "constraint_tolerance", "feasibility_tolerance", "constraint_margin", "bound_snap"):
-            value = getattr(self, key)
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, (int, float))
-                or not math.isfinite(value)
-                or not 0 <= value <= 1
-            ):
-                raise ConfigError(
-                    f"polish.{key} must be a number in [0, 1], got {value!r}", key=f"polish.{key}", value=value
-                )
-            object.__setattr__(self, key, float(value))
-
-    def to_dict(self) -> dict:
-        """JSON-ready settings."""
-        return asdict(self)
 
 
 @dataclass(frozen=True)

@@ -16,8 +16,9 @@ from ..model.design import PARAMETER_NAMES, STRUCTURE_PARAMETER_NAMES, Bounds, D
 from ..model.evaluator import BatchEvaluator
 from ..model.objective import CONSTRAINT_NAMES, METRIC_NAMES
 from ..model.problem import Problem, Weights
-from .ga import GAResult, GASettings, run_ga
-from .polish import PolishResult, PolishSettings, polish
+from .ga import GAResult, run_ga
+from .polish import PolishResult, polish
+from .settings import GASettings, PolishSettings
 
 __all__ = [
     "TORQUE_ONLY_WEIGHTS",

@@ -15,13 +15,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import multiprocessing
 import os
 import signal
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import ConfigError
@@ -29,10 +28,9 @@ from ..io.atomic import json_ready, read_json, write_json_atomic
 from ..model.design import Design
 from ..model.evaluator import BatchEvaluator, evaluate
 from ..model.problem import Problem, Weights
-from .ga import GASettings
-from .polish import PolishSettings
 from .protocol import TORQUE_ONLY_WEIGHTS, run_protocol, torque_only_problem, weights_seed
-from .selection import DesignComparison, Selection, SelectionSettings, compare_designs, select_compromise
+from .selection import DesignComparison, Selection, compare_designs, select_compromise
+from .settings import GASettings, PolishSettings, ScanSettings, SelectionSettings
 
 __all__ = [
     "SCAN_FOLDER",
@@ -52,65 +50,6 @@ __all__ = [
 SCAN_FOLDER = "scan"
 TORQUE_ONLY_NAME = "torque_only"
 _FINGERPRINT_FILE = "scan.json"
-
-
-@dataclass(frozen=True)
-class ScanSettings:
-    """The weight grid and how to run it.
-
-    Attributes:
-        step: Grid step of w_I and w_M (paper: 0.1).
-        max_inertia: Largest w_I (paper: 0.5).
-        max_mass: Largest w_M (paper: 0.5); w_T = 1 - w_I - w_M, combinations with w_T < 0 are skipped.
-        workers: Parallel processes (None: one per core).
-        torque_only: Also compute the independent torque-only design.
-    """
-
-    step: float = 0.1
-    max_inertia: float = 0.5
-    max_mass: float = 0.5
-    workers: int | None = None
-    torque_only: bool = True
-
-    def __post_init__(self):
-        for key in ("step", "max_inertia", "max_mass"):
-            value = getattr(self, key)
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, (int, float))
-                or not math.isfinite(value)
-                or not 0 <= value <= 1
-                or (key == "step" and value <= 0)
-            ):
-                allowed = "(0, 1]" if key == "step" else "[0, 1]"
-                raise ConfigError(
-                    f"scan.{key} must be a number in {allowed}, got {value!r}", key=f"scan.{key}", value=value
-                )
-            object.__setattr__(self, key, float(value))
-        for key in ("max_inertia", "max_mass"):
-            count = getattr(self, key) / self.step
-            if abs(count - round(count)) > 1e-9:
-                raise ConfigError(
-                    f"scan.{key} ({getattr(self, key):g}) must be a multiple of scan.step ({self.step:g})",
-                    key=f"scan.{key}",
-                    value=getattr(self, key),
-                )
-        if self.workers is not None and (
-            isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1
-        ):
-            raise ConfigError(
-                f"scan.workers must be a positive integer, got {self.workers!r}", key="scan.workers", value=self.workers
-            )
-        if not isinstance(self.torque_only, bool):
-            raise ConfigError(
-                f"scan.torque_only must be true or false, got {self.torque_only!r}",
-                key="scan.torque_only",
-                value=self.torque_only,
-            )
-
-    def to_dict(self) -> dict:
-        """JSON-ready settings."""
-        return asdict(self)
 
 
 def weight_grid(settings: ScanSettings | None = None) -> tuple[Weights, ...]:

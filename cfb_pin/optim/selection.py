@@ -17,6 +17,7 @@ from ..errors import CfbPinError, ConfigError
 from ..model.evaluator import Evaluation
 from ..model.geometry import pose
 from ..model.mass_properties import centre_of_mass, components
+from .settings import SelectionSettings
 
 __all__ = [
     "SELECTION_METRICS",
@@ -36,31 +37,6 @@ SELECTION_METRICS = ("E_T", "I_mean", "M", "d_G")
 
 class SelectionError(CfbPinError, ValueError):
     """No scan candidate passes the selection filter."""
-
-
-@dataclass(frozen=True)
-class SelectionSettings:
-    """Settings of the selection rule.
-
-    Attributes:
-        max_torque_rmse: Candidates need E_T strictly below this, N mm (paper: 2.0).
-    """
-
-    max_torque_rmse: float = 2.0
-
-    def __post_init__(self):
-        value = self.max_torque_rmse
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-            raise ConfigError(
-                f"selection.max_torque_rmse must be a positive number of N mm, got {value!r}",
-                key="selection.max_torque_rmse",
-                value=value,
-            )
-        object.__setattr__(self, "max_torque_rmse", float(value))
-
-    def to_dict(self) -> dict:
-        """JSON-ready settings."""
-        return asdict(self)
 
 
 @dataclass(frozen=True)
