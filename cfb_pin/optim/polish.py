@@ -305,6 +305,77 @@ def _snap_to_bounds(z, settings, constraint_rows, evaluate_rows):
     return z, g, result
 
 
+@dataclass(frozen=True)
+class _Setup:
+    """The compiled NLP of a polishing run and its numeric inputs (design box scaled to [0, 1])."""
+
+    solver: object
+    constraints: object
+    params: np.ndarray
+    tau_ref: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    span: np.ndarray
+    p: np.ndarray
+    upper_z: np.ndarray
+    ubg: np.ndarray
+    minimax: bool
+
+
+def _setup(problem: Problem, settings: PolishSettings, w: np.ndarray) -> _Setup:
+    minimax = problem.fit.norm == "minimax"
+    solver, constraints, groups, _ = _nlp(problem.workspace, settings, problem.fit.torque_band is not None, minimax)
+    params, tau_ref = problem.parameters(), problem.reference()
+    lower, upper = problem.bounds.as_arrays()
+    span = upper - lower
+    upper_z = np.where(span > 0, 1.0, 0.0)
+    ubg = np.full(len(groups), -settings.constraint_margin)
+    if minimax:  # the epigraph rows |error_j| / max|tau_ref| - t <= 0
+        ubg, upper_z = np.concatenate([ubg, np.zeros(2 * tau_ref.size)]), np.append(upper_z, np.inf)
+    p = np.concatenate([w, params, tau_ref, lower, span])
+    return _Setup(solver, constraints, params, tau_ref, lower, upper, span, p, upper_z, ubg, minimax)
+
+
+def _attempt(start: np.ndarray, setup: _Setup, evaluator, w: np.ndarray, settings: PolishSettings) -> PolishAttempt:
+    """One IPOPT run from ``start`` (an IPOPT error is recorded as a failed attempt that keeps the start)."""
+    lower, span = setup.lower, setup.span
+    before = evaluator.evaluate(start[None, :], w)
+    z0 = np.clip(np.where(span > 0, (start - lower) / np.where(span > 0, span, 1.0), 0.0), 0.0, 1.0)
+    x0 = np.append(z0, before["max_torque_error"][0] / np.max(np.abs(setup.tau_ref))) if setup.minimax else z0
+    t0 = time.perf_counter()
+    try:
+        solution = setup.solver(x0=x0, p=setup.p, lbx=0.0, ubx=setup.upper_z, ubg=setup.ubg)
+        stats = setup.solver.stats()
+        z = np.clip(np.asarray(solution["x"]).ravel()[:N_PARAMETERS], 0.0, 1.0)
+    except RuntimeError as exc:  # IPOPT gave up with an error: record it, keep the start
+        stats = {"return_status": f"error: {str(exc).splitlines()[0][:200]}", "success": False, "iter_count": 0}
+        z = z0
+    seconds = time.perf_counter() - t0
+    z, g, after = _snap_to_bounds(
+        z,
+        settings,
+        lambda zz: np.asarray(setup.constraints(zz, setup.params, setup.tau_ref, lower, span)).ravel(),
+        lambda zz: evaluator.evaluate((lower + span * zz)[None, :], w),
+    )
+    max_g = float(np.max(g)) if g.size else -math.inf
+    finite = bool(np.isfinite(after["J"][0]) and np.all(np.isfinite(g)))
+    return PolishAttempt(
+        start=start.copy(),
+        start_J=float(before["J"][0]),
+        start_violation=float(before["violation"][0]),
+        x=np.clip(lower + span * z, lower, setup.upper),
+        J=float(after["J"][0]),
+        status=str(stats.get("return_status", "unknown")),
+        success=bool(stats.get("success", False)),
+        iterations=int(stats.get("iter_count", -1)),
+        max_constraint=max_g,
+        violation=float(after["violation"][0]),
+        feasible=finite and max_g <= settings.feasibility_tolerance and bool(after["feasible"][0]),
+        seconds=seconds,
+        evaluations={name: int(stats.get(f"n_call_nlp_{name}", 0)) for name in ("f", "g", "grad_f", "jac_g", "hess_l")},
+    )
+
+
 def polish(
     problem: Problem,
     starts,
@@ -327,9 +398,6 @@ def polish(
     w = np.array(weights.as_tuple())
     starts = np.atleast_2d(np.asarray(starts, dtype=float))
     evaluator = evaluator if evaluator is not None else BatchEvaluator(problem, threads=1)
-    lower, upper = problem.bounds.as_arrays()
-    span = upper - lower
-    scale = np.where(span > 0, span, 1.0)
     reference = evaluator.evaluate(starts[:1], w)
     reference_J, reference_violation = float(reference["J"][0]), float(reference["violation"][0])
     if not settings.enabled:
@@ -343,57 +411,8 @@ def polish(
             (),
             None,
         )
-    minimax = problem.fit.norm == "minimax"
-    solver, constraints, groups, _ = _nlp(problem.workspace, settings, problem.fit.torque_band is not None, minimax)
-    params, tau_ref = problem.parameters(), problem.reference()
-    p = np.concatenate([w, params, tau_ref, lower, span])
-    upper_z = np.where(span > 0, 1.0, 0.0)
-    ubg = np.full(len(groups), -settings.constraint_margin)
-    if minimax:  # the epigraph rows |error_j| / max|tau_ref| - t <= 0
-        ubg, upper_z = np.concatenate([ubg, np.zeros(2 * tau_ref.size)]), np.append(upper_z, np.inf)
-    attempts = []
-    for start in starts:
-        before = evaluator.evaluate(start[None, :], w)
-        z0 = np.clip(np.where(span > 0, (start - lower) / scale, 0.0), 0.0, 1.0)
-        x0 = np.append(z0, before["max_torque_error"][0] / np.max(np.abs(tau_ref))) if minimax else z0
-        t0 = time.perf_counter()
-        try:
-            solution = solver(x0=x0, p=p, lbx=0.0, ubx=upper_z, ubg=ubg)
-            stats = solver.stats()
-            z = np.clip(np.asarray(solution["x"]).ravel()[:N_PARAMETERS], 0.0, 1.0)
-        except RuntimeError as exc:  # IPOPT gave up with an error: record it, keep the start
-            stats = {"return_status": f"error: {str(exc).splitlines()[0][:200]}", "success": False, "iter_count": 0}
-            z = z0
-        seconds = time.perf_counter() - t0
-        z, g, after = _snap_to_bounds(
-            z,
-            settings,
-            lambda zz: np.asarray(constraints(zz, params, tau_ref, lower, span)).ravel(),
-            lambda zz: evaluator.evaluate((lower + span * zz)[None, :], w),
-        )
-        x = np.clip(lower + span * z, lower, upper)
-        max_g = float(np.max(g)) if g.size else -math.inf
-        finite = bool(np.isfinite(after["J"][0]) and np.all(np.isfinite(g)))
-        feasible = finite and max_g <= settings.feasibility_tolerance and bool(after["feasible"][0])
-        attempts.append(
-            PolishAttempt(
-                start=start.copy(),
-                start_J=float(before["J"][0]),
-                start_violation=float(before["violation"][0]),
-                x=x,
-                J=float(after["J"][0]),
-                status=str(stats.get("return_status", "unknown")),
-                success=bool(stats.get("success", False)),
-                iterations=int(stats.get("iter_count", -1)),
-                max_constraint=max_g,
-                violation=float(after["violation"][0]),
-                feasible=feasible,
-                seconds=seconds,
-                evaluations={
-                    name: int(stats.get(f"n_call_nlp_{name}", 0)) for name in ("f", "g", "grad_f", "jac_g", "hess_l")
-                },
-            )
-        )
+    setup = _setup(problem, settings, w)
+    attempts = [_attempt(start, setup, evaluator, w, settings) for start in starts]
     candidates = [i for i, a in enumerate(attempts) if a.feasible]
     chosen = min(candidates, key=lambda i: (attempts[i].J, i)) if candidates else None
     if chosen is not None and (reference_violation > 0 or attempts[chosen].J <= reference_J):

@@ -67,7 +67,7 @@ def test_stiffness_range_target():
         ({"workspace": {"samples": 1}}, "workspace.samples", "[2, 100000]"),
         ({"material": {"density": -1.0}}, "material.density", "density"),
         ({"scan": {"step": 0.3}}, "scan.max_inertia", "multiple"),
-        ({"selection": {"max_torque_rmse": -2}}, "selection.max_torque_rmse", "positive"),
+        ({"selection": {"max_torque_rmse": -2}}, "selection.max_torque_rmse", "(0, inf) N mm"),
         ({"seed": -3}, "seed", "non-negative"),
         ({"ga": 5}, "ga", "table"),
     ],
