@@ -19,6 +19,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from .._checks import check_flag
 from ..errors import ConfigError
 from .target_file import MIN_POINTS, read_curve_csv
 
@@ -318,12 +319,7 @@ class SampledTarget(Target):
         flexion, values = _check_samples("target", self.flexion, self.torque_values, "torque")
         object.__setattr__(self, "flexion", flexion)
         object.__setattr__(self, "torque_values", values)
-        if not isinstance(self.extrapolate, bool):
-            raise ConfigError(
-                f"target.extrapolate must be true or false, got {self.extrapolate!r}",
-                key="target.extrapolate",
-                value=self.extrapolate,
-            )
+        object.__setattr__(self, "extrapolate", check_flag(self.extrapolate, "target.extrapolate"))
 
     @classmethod
     def from_csv(cls, path: str | os.PathLike, *, extrapolate: bool = False) -> SampledTarget:
@@ -392,12 +388,7 @@ class StiffnessTarget(Target):
             flexion, values = _check_samples("target", self.flexion, self.stiffness_values, "stiffness")
             object.__setattr__(self, "flexion", flexion)
             object.__setattr__(self, "stiffness_values", values)
-        if not isinstance(self.extrapolate, bool):
-            raise ConfigError(
-                f"target.extrapolate must be true or false, got {self.extrapolate!r}",
-                key="target.extrapolate",
-                value=self.extrapolate,
-            )
+        object.__setattr__(self, "extrapolate", check_flag(self.extrapolate, "target.extrapolate"))
 
     @classmethod
     def from_csv(cls, path: str | os.PathLike, *, extrapolate: bool = False) -> StiffnessTarget:
