@@ -78,11 +78,16 @@ class LoopClosure(LoopKinematics):
     """
 
     def _held_rows(self, fixed: Mapping[str, float] | None, flexions: Mapping | None):
-        """Rows (k, nv) and targets (k,) of the held joint coordinates and four-bar flexions."""
+        """Rows (k, nv), targets (k,) and q indices of the held joints, then the four-bar flexion rows."""
         joints = tuple(fixed or {})
-        rows = [self.selection(joints)] + [self.flexion_row(loop)[None, :] for loop in flexions or {}]
-        targets = [float(fixed[j]) for j in joints] + [float(v) for v in (flexions or {}).values()]
-        return np.vstack(rows), np.array(targets)
+        rows = self.selection(joints)
+        targets = np.array([float(fixed[j]) for j in joints])
+        if flexions:
+            rows = np.vstack([rows] + [self.flexion_row(loop)[None, :] for loop in flexions])
+            targets = np.concatenate([targets, [float(v) for v in flexions.values()]])
+        if joints not in self._held_indices:
+            self._held_indices[joints] = np.array([self.q_index(joint) for joint in joints], dtype=int)
+        return rows, targets, self._held_indices[joints]
 
     def solve_closure(
         self,
@@ -114,8 +119,7 @@ class LoopClosure(LoopKinematics):
             ConfigError: Unknown joints or four-bars, or a malformed q0.
         """
         q = self.configuration(q0)
-        rows, targets = self._held_rows(fixed, flexions)
-        held = [self.q_index(joint) for joint in fixed or {}]
+        rows, targets, held = self._held_rows(fixed, flexions)
         q[held] = targets[: len(held)]
 
         def evaluate(config):

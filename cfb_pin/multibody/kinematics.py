@@ -72,6 +72,7 @@ class LoopKinematics:
         self._loops = [self._loop_frames(index, cmodel) for index, cmodel in enumerate(self.constraint_models)]
         self.data = self.model.createData()
         self._selections: dict = {}
+        self._held_indices: dict = {}
         self._sizes = [3 if kind == "point" else 6 for kind, *_ in self._loops]
         self._rows = self._active_rows()
         self.n_loop_rows = int(sum(len(r) for r in self._rows))
