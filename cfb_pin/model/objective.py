@@ -137,6 +137,25 @@ def sample_function(full: bool = True) -> ca.Function:
     )
 
 
+def _margins(x, p, params, install, row, max_error):
+    """The feasibility margins (CONSTRAINT_NAMES order, <= 0 feasible) from the design, its installation and samples."""
+    rest = install.spring_length
+    sin2 = _param(params, "sin2_dead_point")
+    return ca.vertcat(
+        ca.fmax(ca.fmax(p.l1 - p.l2, p.l1 - p.l3), p.l1 - p.l4),
+        p.l1 + p.l4 - p.l2 - p.l3,
+        ca.fabs(rest - _param(params, "spring_length")) - _param(params, "spring_deviation"),
+        -install.discriminant,
+        install.crossing_margin,
+        ca.mmax(-row["discriminant"]),
+        ca.mmax(ca.fmax(row["crossing_eq"], row["crossing_op"])),
+        ca.mmax(sin2 - row["sin_input"] ** 2),
+        ca.mmax(sin2 - row["sin_coupler"] ** 2),
+        gear_hole_margin(x),
+        max_error - _param(params, "torque_band"),
+    )
+
+
 def design_metrics(x, weights, params, reference, flexions, full: bool = False, free_length_offset=0.0):
     """Design-level metrics as SX expressions (the per-sample function is inlined at each sample).
 
@@ -188,20 +207,7 @@ def design_metrics(x, weights, params, reference, flexions, full: bool = False, 
     objective = weights[0] * torque_term + weights[1] * inertia_term + weights[2] * mass_term
 
     rest = install.spring_length
-    sin2 = _param(params, "sin2_dead_point")
-    margins = ca.vertcat(
-        ca.fmax(ca.fmax(p.l1 - p.l2, p.l1 - p.l3), p.l1 - p.l4),
-        p.l1 + p.l4 - p.l2 - p.l3,
-        ca.fabs(rest - _param(params, "spring_length")) - _param(params, "spring_deviation"),
-        -install.discriminant,
-        install.crossing_margin,
-        ca.mmax(-row["discriminant"]),
-        ca.mmax(ca.fmax(row["crossing_eq"], row["crossing_op"])),
-        ca.mmax(sin2 - row["sin_input"] ** 2),
-        ca.mmax(sin2 - row["sin_coupler"] ** 2),
-        gear_hole_margin(x),
-        max_error - _param(params, "torque_band"),
-    )
+    margins = _margins(x, p, params, install, row, max_error)
     violation = ca.sum1(ca.fmax(margins, 0))
     feasible = violation <= 0
     penalized = objective + ca.if_else(
