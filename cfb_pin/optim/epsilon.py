@@ -23,7 +23,7 @@ from ..errors import ConfigError
 from ..model.design import Design
 from ..model.evaluator import BatchEvaluator
 from ..model.problem import Problem
-from .polish import NLP_METRICS, bounded_nlp
+from .nlp import NLP_METRICS, bounded_nlp
 from .settings import PolishSettings
 
 __all__ = [

@@ -31,7 +31,7 @@ from ..model.design import PARAMETER_NAMES
 from ..model.evaluator import BatchEvaluator
 from ..model.objective import CONSTRAINT_NAMES
 from ..model.problem import Problem
-from .polish import NLP_METRICS
+from .nlp import NLP_METRICS
 
 __all__ = ["FrontProblem", "NSGAResult", "make_algorithm", "run_nsga"]
 

@@ -35,8 +35,8 @@ from ..model.objective import CONSTRAINT_NAMES, METRIC_NAMES
 from ..model.problem import PAPER_WEIGHTS, Problem
 from .epsilon import anchor_tasks, converged, epsilon_grid, grid_tasks, solve_task, weighted_tasks
 from .front import merge_front
+from .nlp import bounded_nlp
 from .nsga import NSGAResult, run_nsga
-from .polish import bounded_nlp
 from .settings import PolishSettings
 
 __all__ = [

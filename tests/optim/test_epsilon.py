@@ -12,7 +12,8 @@ from cfb_pin.executor import ExecutorSettings, run_tasks
 from cfb_pin.model.design import TABLE_II
 from cfb_pin.optim.epsilon import epsilon_grid, kkt_residual, make_task, metric_scale, solve_task
 from cfb_pin.optim.front import dominates
-from cfb_pin.optim.polish import NLP_METRICS, PolishSettings, bounded_nlp
+from cfb_pin.optim.nlp import NLP_METRICS, bounded_nlp
+from cfb_pin.optim.settings import PolishSettings
 
 
 def _parameters(problem, c, b):

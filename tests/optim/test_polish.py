@@ -11,7 +11,8 @@ from cfb_pin.model.design import TABLE_II
 from cfb_pin.model.objective import CONSTRAINT_NAMES, design_metrics
 from cfb_pin.model.problem import PROBLEM_PARAMETER_NAMES, Fit, Problem
 from cfb_pin.optim.ga import GASettings, run_ga
-from cfb_pin.optim.polish import PolishSettings, polish, smooth_constraints
+from cfb_pin.optim.nlp import smooth_constraints
+from cfb_pin.optim.polish import PolishSettings, polish
 
 TABLE_II_J = 0.046155  # MODEL.md s. 12, weights (0.9, 0, 0.1)
 
