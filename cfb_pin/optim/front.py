@@ -91,8 +91,8 @@ def hypervolumes(sets: dict, objectives, reference: float = 1.1) -> dict:
         reference: Reference point in every normalised coordinate (> 1 so the extreme points count).
 
     Returns:
-        ``{"values": {name: hypervolume}, "ideal": [...], "nadir": [...], "reference": reference,
-        "space": description}``; ideal and nadir are in the transformed units (log10 N mm for E_T).
+        A dict with ``values`` (``{name: hypervolume}``), ``ideal`` and ``nadir`` (in the transformed units:
+        log10 N mm for E_T), ``reference`` and ``space`` (a description of the normalised space).
     """
     if not reference > 1.0:
         raise ConfigError(
