@@ -3,14 +3,23 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["Interval", "POSITIVE", "NON_NEGATIVE", "UNIT_INTERVAL", "check_number", "check_integer", "check_flag"]
+__all__ = [
+    "Interval",
+    "POSITIVE",
+    "NON_NEGATIVE",
+    "UNIT_INTERVAL",
+    "check_number",
+    "check_integer",
+    "check_flag",
+    "check_table",
+]
 
 _NUMBER_TYPES = (int, float, np.integer, np.floating)
 
@@ -131,3 +140,19 @@ def check_flag(value, key: str, *, error: ErrorFactory = _config_error) -> bool:
     if not isinstance(value, (bool, np.bool_)):
         raise error(f"{key} must be true or false, got {value!r}", key, value, "true or false")
     return bool(value)
+
+
+def check_table(table, name: str, allowed: Sequence[str], *, error: ErrorFactory = _config_error) -> dict:
+    """``table`` as a dict, if it is a mapping whose keys are all in ``allowed`` (a ``[name]`` table of a file).
+
+    Raises:
+        The factory's exception: not a table (key ``name``), or the first unknown key (key ``name.key``).
+    """
+    if not isinstance(table, Mapping):
+        raise error(f"[{name}] must be a table, got {type(table).__name__}", name, table, "a table")
+    unknown = sorted(set(table) - set(allowed), key=str)
+    if unknown:
+        key = f"{name}.{unknown[0]}"
+        accepted = ", ".join(allowed)
+        raise error(f"Unknown key '{key}'; [{name}] accepts: {accepted}", key, table[unknown[0]], accepted)
+    return dict(table)

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._checks import POSITIVE, Interval, check_integer, check_number
+from .._checks import POSITIVE, Interval, check_integer, check_number, check_table
 from ..errors import ConfigError
 from ..units import nm_to_nmm
 from .problem import Problem
@@ -195,17 +195,7 @@ class ActuatorSpec:
 
 
 def _table(data: Mapping, name: str) -> dict:
-    table = data.get(name, {})
-    if not isinstance(table, Mapping):
-        raise ConfigError(f"[{name}] must be a table", key=name, value=table)
-    unknown = sorted(set(table) - set(SPEC_TABLES[name]))
-    if unknown:
-        raise ConfigError(
-            f"unknown key '{name}.{unknown[0]}'; [{name}] accepts {', '.join(SPEC_TABLES[name])}",
-            key=f"{name}.{unknown[0]}",
-            value=table[unknown[0]],
-        )
-    return dict(table)
+    return check_table(data.get(name, {}), name, SPEC_TABLES[name])
 
 
 def _unit(table: dict, name: str, units: dict) -> float:

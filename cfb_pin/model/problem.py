@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._checks import NON_NEGATIVE, POSITIVE, check_number
+from .._checks import NON_NEGATIVE, POSITIVE, check_number, check_table
 from ..errors import ConfigError
 from .design import DEFAULT_BOUNDS, Bounds
 from .geometry import DEAD_POINT_ANGLE
@@ -64,14 +64,7 @@ class Weights:
         if isinstance(value, Weights):
             return value
         if isinstance(value, Mapping):
-            unknown = sorted(set(value) - {"torque", "inertia", "mass"})
-            if unknown:
-                raise ConfigError(
-                    f"weights take the keys torque, inertia, mass; unknown: {', '.join(map(str, unknown))}",
-                    key="weights",
-                    value=dict(value),
-                )
-            return cls(**value)
+            return cls(**check_table(value, "weights", ("torque", "inertia", "mass")))
         return cls.from_sequence(value)
 
     def to_dict(self) -> dict:

@@ -19,7 +19,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from .._checks import check_flag
+from .._checks import check_flag, check_table
 from ..errors import ConfigError
 from .target_file import MIN_POINTS, read_curve_csv
 
@@ -519,15 +519,7 @@ def target_from_table(table: Mapping, root: str | os.PathLike | None = None) -> 
     Raises:
         ConfigError: Unknown kind or key, a missing or conflicting key; DataFileError for a bad file.
     """
-    if not isinstance(table, Mapping):
-        raise ConfigError(f"[target] must be a table, got {type(table).__name__}", key="target", value=table)
-    unknown = sorted(set(table) - set(TARGET_KEYS))
-    if unknown:
-        raise ConfigError(
-            f"Unknown key 'target.{unknown[0]}'; [target] accepts: {', '.join(TARGET_KEYS)}",
-            key=f"target.{unknown[0]}",
-            value=table[unknown[0]],
-        )
+    table = check_table(table, "target", TARGET_KEYS)
     kind = table.get("kind", "polynomial")
     if kind not in _KIND_KEYS:
         raise ConfigError(

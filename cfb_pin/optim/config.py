@@ -15,6 +15,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from .._checks import check_table
 from ..errors import ConfigError, DataFileError, DesignError
 from ..model.design import PARAMETER_NAMES, Bounds
 from ..model.mass_properties import Material
@@ -115,17 +116,7 @@ def _number(key, value):
 
 
 def _table(data: Mapping, name: str) -> dict:
-    table = data.get(name, {})
-    if not isinstance(table, Mapping):
-        raise ConfigError(f"[{name}] must be a table, got {type(table).__name__}", key=name, value=table)
-    unknown = sorted(set(table) - set(TABLES[name]))
-    if unknown:
-        raise ConfigError(
-            f"Unknown key '{name}.{unknown[0]}' in the configuration; [{name}] accepts: {', '.join(TABLES[name])}",
-            key=f"{name}.{unknown[0]}",
-            value=table[unknown[0]],
-        )
-    return dict(table)
+    return check_table(data.get(name, {}), name, TABLES[name])
 
 
 def _build(key: str, cls, values: dict):

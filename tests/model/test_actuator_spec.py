@@ -65,7 +65,7 @@ def test_units_are_converted():
         ({"torque": {"max": -1.0, "unit": "N m"}}, "torque.max must be in (0, inf)"),
         ({"deflection": {"max": 0.0}}, "deflection.max"),
         ({"colour": {}}, "unknown table 'colour'"),
-        ({"mass": {"budget": 100.0, "unit": "kg"}}, "unknown key 'mass.unit'"),
+        ({"mass": {"budget": 100.0, "unit": "kg"}}, "Unknown key 'mass.unit'"),
         ({"preload": {"trend": "flat"}}, "preload.trend must be one of"),
         ({"preload": {"min": 0.6, "max": 0.5}}, "preload range [0.6, 0.5] rad is empty"),
         ({"check": {"preloads": 1}}, "check.preloads must be an integer in [2, 100000]"),
