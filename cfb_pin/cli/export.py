@@ -13,6 +13,7 @@ from ..description.reduced import write_reduced
 from ..description.urdf import write_urdfs
 from ..description.usd import write_usd
 from ..errors import CfbPinError
+from ..io.folder import OutputFolder
 from ..model.mass_properties import ALUMINIUM_DENSITY, Material
 from ..stacks._source import load_source
 
@@ -220,16 +221,26 @@ def main(argv=None) -> int:
             oldham_thickness=args.oldham_thickness,
             output_damping=args.output_damping,
         )
+        source = load_source(args.design)
         material = None if args.density is None else Material(args.density)
+        if material is not None and source.material is not None and material.density != source.material.density:
+            print(
+                f"note: --density {material.density:g} g/mm^3 overrides the density {source.material.density:g} "
+                f"g/mm^3 of {args.design}",
+                file=sys.stderr,
+            )
         options = MjcfOptions(timestep=args.timestep, carrier_servo_gain=args.carrier_servo_gain)
-        paths = export(
-            args.design,
-            args.out,
-            formats=tuple(dict.fromkeys(args.formats)),
-            layout=layout,
-            material=material,
-            options=options,
-        )
+        with OutputFolder(args.out, "python -m cfb_pin.export") as folder:  # checked before any work
+            paths = folder.publish(
+                lambda staging: export(
+                    source,
+                    staging,
+                    formats=tuple(dict.fromkeys(args.formats)),
+                    layout=layout,
+                    material=material,
+                    options=options,
+                )
+            )
         summary = _check(paths) if args.check else [str(p) for p in paths]
     except CfbPinError as exc:
         print(f"error: {exc}", file=sys.stderr)

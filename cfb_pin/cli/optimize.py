@@ -14,11 +14,13 @@ import time
 from pathlib import Path
 
 from ..errors import CfbPinError, ConfigError
+from ..io.folder import OutputFolder
 
 __all__ = ["build_parser", "main"]
 
-#: GA checkpoint of a single run inside --out (every 100 generations; removed when the GA ends).
-CHECKPOINT_FILE = "ga_checkpoint.pkl"
+#: GA checkpoint of a single run inside --out (every 100 generations; removed when the GA ends). Plain data
+#: (numpy arrays and JSON): nothing from a results folder is ever unpickled.
+CHECKPOINT_FILE = "ga_checkpoint.npz"
 DEFAULT_OUT = {"single": Path("results") / "optimize", "scan": Path("results") / "scan"}
 
 
@@ -252,9 +254,9 @@ def _check_spec(spec, design, problem, out: Path) -> dict:
     return {"passed": document["passed"], "requirements": document["requirements"], "file": "actuator_check.json"}
 
 
-def _single(config, out: Path, resume: bool, progress: bool, spec=None) -> int:
+def _single(config, folder, resume: bool, progress: bool, spec=None) -> int:
     from ..io.atomic import json_ready, read_json
-    from ..io.results import write_results
+    from ..io.results import design_rescue, write_results
     from ..model.design import TABLE_II
     from ..model.evaluator import BatchEvaluator, evaluate
     from ..optim.protocol import run_protocol, weights_seed
@@ -270,10 +272,16 @@ def _single(config, out: Path, resume: bool, progress: bool, spec=None) -> int:
         f"GA {config.ga.population} x <= {config.ga.generations} "
         f"generations (stall {config.ga.stall_generations}, ftol {config.ga.ftol:g}), base seed {config.seed}"
     )
+    out = folder.path
     existing = out / "results.json"
     if resume and existing.exists():
-        document = read_json(existing)
-        if document.get("settings") == json_ready(settings) and document.get("kind") == "single":
+        document = read_json(existing, expect=dict, what="results file")
+        if (
+            document.get("settings") == json_ready(settings)
+            and document.get("kind") == "single"
+            and isinstance(document.get("metrics"), dict)
+            and isinstance(document.get("reference"), dict)
+        ):
             print(f"{existing} already holds this run (--resume): nothing to do")
             _print_comparison(document["metrics"], document["reference"]["metrics"])
             return 0
@@ -306,10 +314,13 @@ def _single(config, out: Path, resume: bool, progress: bool, spec=None) -> int:
             f"constraint {polished.max_constraint:.2e}, {'kept' if polished.accepted else 'GA design kept'}"
         )
     extra = {"timing": {"total_seconds": elapsed}}
-    if spec is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        extra["actuator_check"] = _check_spec(spec, run.design, problem, out)
-    paths = write_results(out, problem, run.to_dict(), kind="single", settings=settings, extra=extra)
+
+    def write(staging):
+        if spec is not None:
+            extra["actuator_check"] = _check_spec(spec, run.design, problem, staging)
+        return write_results(staging, problem, run.to_dict(), kind="single", settings=settings, extra=extra)
+
+    paths = folder.publish(write, rescue=design_rescue(run.design))
     reference = evaluate(TABLE_II, problem).metrics()
     _print_comparison(run.metrics, reference)
     print(
@@ -320,8 +331,8 @@ def _single(config, out: Path, resume: bool, progress: bool, spec=None) -> int:
     return 0 if run.feasible and passed else 1
 
 
-def _scan(config, out: Path, resume: bool, progress: bool) -> int:
-    from ..io.results import write_results, write_scan_outputs
+def _scan(config, folder, resume: bool, progress: bool) -> int:
+    from ..io.results import design_rescue, write_results, write_scan_outputs
     from ..model.design import TABLE_II
     from ..model.evaluator import evaluate
     from ..optim.scan import combination_name, run_scan, summarize_scan, weight_grid
@@ -334,6 +345,7 @@ def _scan(config, out: Path, resume: bool, progress: bool) -> int:
         f"{config.ga.population} x <= {config.ga.generations} generations, base seed {config.seed}"
     )
     start = time.perf_counter()
+    out = folder.path
     result = run_scan(
         config.problem,
         out,
@@ -368,17 +380,21 @@ def _scan(config, out: Path, resume: bool, progress: bool) -> int:
         "timing": {"total_seconds": time.perf_counter() - start, "computed_combinations": result.computed},
     }
     weight_range = f"[0, {max(s.max_inertia, s.max_mass):g}], step {s.step:g}"
-    paths = write_results(
-        out,
-        config.problem,
-        compromise.record,
-        kind="scan",
-        settings=config.to_dict(),
-        extra=extra,
-        compare=compare,
-        weight_range=weight_range,
-    )
-    paths += write_scan_outputs(out, result.entries, summary.selection)
+
+    def write(staging):
+        write_results(
+            staging,
+            config.problem,
+            compromise.record,
+            kind="scan",
+            settings=config.to_dict(),
+            extra=extra,
+            compare=compare,
+            weight_range=weight_range,
+        )
+        write_scan_outputs(staging, result.entries, summary.selection)
+
+    paths = folder.publish(write, rescue=design_rescue(compromise.design))
     elapsed = time.perf_counter() - start
     print(
         f"scan: {len(result.entries)} combinations{' + torque-only' if result.torque_only else ''} "
@@ -416,9 +432,14 @@ def main(argv=None) -> int:
         if args.actuator_spec is not None:
             config, spec = _apply_spec(args, config)
         out = args.out if args.out is not None else DEFAULT_OUT["scan" if args.scan else "single"]
-        if args.scan:
-            return _scan(config, out, args.resume, progress)
-        return _single(config, out, args.resume, progress, spec)
+        kind = "scan" if args.scan else "single"
+        with OutputFolder(out, "python -m cfb_pin.optimize" + (" --scan" if args.scan else "")) as folder:
+            from ..io.results import check_folder_kind
+
+            check_folder_kind(folder.path, kind)
+            if args.scan:
+                return _scan(config, folder, args.resume, progress)
+            return _single(config, folder, args.resume, progress, spec)
     except KeyboardInterrupt as exc:
         message = str(exc) or "interrupted"
         print(f"\n{message}", file=sys.stderr)

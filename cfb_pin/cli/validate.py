@@ -11,19 +11,22 @@ the cross-engine table (:mod:`cfb_pin.validation.engines`) to the output and to 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
+from .._checks import NON_NEGATIVE, POSITIVE, check_number
 from ..description.mjcf import MjcfOptions
 from ..description.parts import ActuatorLayout
 from ..errors import CfbPinError, ConfigError
-from ..io.design_file import load_design
+from ..io.atomic import read_json, write_json_atomic
+from ..io.design_file import load_run
+from ..io.folder import OutputFolder
 from ..model.conditions import PAPER_RESPONSES, conditions_from_specs, default_conditions
-from ..model.target import Workspace
+from ..model.mass_properties import Material
+from ..model.target import PAPER_TARGET, Workspace
 from ..multibody.integrate import DEFAULT_TIME_STEP, SimulationSettings
 from ..plots import plot_diagnostics, plot_responses, plot_sweep, save_figure
-from ..validation.checks import PAPER_SWEEP_RMSE, validate_design
+from ..validation.checks import PAPER_SWEEP_RMSE, check_sampling, validate_design
 from ..validation.engines import ENGINES, cross_engine, format_engine_table
 
 __all__ = ["build_parser", "main", "format_table"]
@@ -77,9 +80,16 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--sweep-samples",
         type=int,
-        default=200,
-        help="flexion samples of the quasi-static sweep over the workspace of a results.json DESIGN (against its "
-        "target), else over [0, 1] rad against the paper's target (default 200)",
+        default=None,
+        help="flexion samples of the quasi-static sweep (default: the results file's workspace, else 200 over "
+        "[0, 1] rad)",
+    )
+    parser.add_argument(
+        "--density",
+        type=float,
+        default=None,
+        metavar="G_PER_MM3",
+        help="material density of every part, g/mm^3 (default: the results file's material, else aluminium 2.7e-3)",
     )
     parser.add_argument("--no-sweep", action="store_true", help="skip the quasi-static sweep")
     parser.add_argument("--no-energy", action="store_true", help="skip the energy check")
@@ -155,12 +165,7 @@ def _run_engines(args, design, layout, conditions, report, say):
 
 def _conditions(args):
     if args.conditions:
-        try:
-            specs = json.loads(Path(args.conditions).read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
-            raise ConfigError(
-                f"cannot read conditions file '{args.conditions}': {exc}", key="--conditions", value=args.conditions
-            ) from exc
+        specs = read_json(args.conditions, what="conditions file")
         if isinstance(specs, dict) and "conditions" in specs:
             specs = specs["conditions"]
         if not isinstance(specs, list):
@@ -171,7 +176,7 @@ def _conditions(args):
     return default_conditions(args.ramp_time, args.hold_time)
 
 
-def _run_mujoco(args, design, layout, conditions, report, say):
+def _run_mujoco(args, design, layout, conditions, report, say, material=None):
     from ..multibody.mujoco_engine import compare_responses, mujoco_available, simulate_condition_mujoco
 
     if args.mujoco == "off":
@@ -188,7 +193,7 @@ def _run_mujoco(args, design, layout, conditions, report, say):
         say(f"MuJoCo: condition '{condition.name}'")
         ours = report.condition(condition.name)
         response = simulate_condition_mujoco(
-            design, condition, layout=layout, options=options, record_interval=args.record_interval
+            design, condition, layout=layout, options=options, record_interval=args.record_interval, material=material
         )
         results[condition.name] = (response, compare_responses(ours.time, ours.q, response))
     return results, "ran"
@@ -246,23 +251,33 @@ def format_table(report, mujoco=None) -> str:
     return "\n".join(lines)
 
 
-def _sweep_target(design_arg: str, samples: int):
-    """The target and workspace of the sweep: a results file's (or folder's) problem, else the paper's."""
-    from ..model.target import PAPER_TARGET
-    from ..optim.config import config_from_dict
+def _problem_settings(args, run):
+    """(material, target, workspace) of the run: the results file's problem unless an option overrides it."""
+    stored = run.problem
+    notes = []
+    material, target, workspace = Material(), PAPER_TARGET, Workspace(0.0, 1.0, 200)
+    if stored is not None:
+        material, target, workspace = stored.material, stored.target, stored.workspace
+    if args.density is not None:
+        if stored is not None and args.density != stored.material.density:
+            notes.append(
+                f"--density {args.density:g} g/mm^3 overrides the density {stored.material.density:g} of {run.source}"
+            )
+        material = Material(args.density)
+    if args.sweep_samples is not None:
+        if stored is not None and args.sweep_samples != stored.workspace.samples:
+            notes.append(
+                f"--sweep-samples {args.sweep_samples} overrides the {stored.workspace.samples} workspace "
+                f"samples of {run.source}"
+            )
+        workspace = Workspace(workspace.start, workspace.stop, args.sweep_samples)
+    return material, target, workspace, notes
 
-    path = Path(design_arg)
-    path = path / "results.json" if path.is_dir() else path
-    document = None
-    if path.is_file() and path.suffix == ".json":
-        try:
-            document = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-            document = None  # load_design reports an unreadable file
-    if isinstance(document, dict) and isinstance(document.get("problem"), dict):
-        problem = config_from_dict(document["problem"]).problem
-        return problem.target, Workspace(problem.workspace.start, problem.workspace.stop, samples)
-    return PAPER_TARGET, Workspace(0.0, 1.0, samples)
+
+def _check_arguments(args) -> None:
+    for key in ("time_step", "record_interval", "mujoco_time_step", "ramp_time"):
+        check_number(getattr(args, key), f"--{key.replace('_', '-')}", POSITIVE, unit="s")
+    check_number(args.hold_time, "--hold-time", NON_NEGATIVE, unit="s")
 
 
 def main(argv=None) -> int:
@@ -270,41 +285,53 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     say = (lambda message: None) if args.quiet else (lambda message: print(f"[validate] {message}", file=sys.stderr))
     try:
-        design = load_design(args.design)
-        for key in ("time_step", "record_interval", "mujoco_time_step", "ramp_time"):
-            if not getattr(args, key) > 0:
-                raise ConfigError(
-                    f"--{key.replace('_', '-')} must be > 0, got {getattr(args, key)}",
-                    key=f"--{key.replace('_', '-')}",
-                    value=getattr(args, key),
-                )
+        run = load_run(args.design)
+        _check_arguments(args)
+        material, target, workspace, notes = _problem_settings(args, run)
         layout = ActuatorLayout() if args.output_damping is None else ActuatorLayout(output_damping=args.output_damping)
         settings = SimulationSettings(time_step=args.time_step, record_interval=args.record_interval)
         conditions = _conditions(args)
-        target, workspace = _sweep_target(args.design, args.sweep_samples)
-        report = validate_design(
-            design,
-            conditions,
-            layout=layout,
-            settings=settings,
-            sweep=not args.no_sweep,
-            energy=not args.no_energy,
-            convergence=args.check_convergence,
-            workspace=workspace,
-            target=target,
-            progress=say,
-        )
-        if args.engines is not None and args.mujoco == "auto":
-            mujoco, mujoco_status = None, "see the cross-engine table (--engines)"
-        else:
-            mujoco, mujoco_status = _run_mujoco(args, design, layout, conditions, report, say)
-        engines = _run_engines(args, design, layout, conditions, report, say)
+        check_sampling(conditions, settings)
+        for note in notes:
+            print(f"note: {note}", file=sys.stderr)
+        with OutputFolder(args.out, "python -m cfb_pin.validate") as folder:  # checked before any simulation
+            report = validate_design(
+                run.design,
+                conditions,
+                layout=layout,
+                settings=settings,
+                sweep=not args.no_sweep,
+                energy=not args.no_energy,
+                convergence=args.check_convergence,
+                workspace=workspace,
+                target=target,
+                material=material,
+                progress=say,
+            )
+            if args.engines is not None and args.mujoco == "auto":
+                mujoco, mujoco_status = None, "see the cross-engine table (--engines)"
+            else:
+                mujoco, mujoco_status = _run_mujoco(args, run.design, layout, conditions, report, say, material)
+            engines = _run_engines(args, run.design, layout, conditions, report, say)
+            written = folder.publish(
+                lambda staging: _write(staging, args, report, mujoco, mujoco_status, material, engines)
+            )
     except CfbPinError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    print(format_table(report, mujoco))
+    if engines is not None:
+        print(format_engine_table(engines))
+    if not mujoco:
+        print(f"MuJoCo: {mujoco_status}")
+    say("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
+def _write(out: Path, args, report, mujoco, mujoco_status, material, engines) -> list[Path]:
+    """validation.json and the figures, into ``out``."""
     document = report.to_dict()
+    document["material"] = {"density": material.density}
     document["paper"] = {name: vars(p) for name, p in PAPER_RESPONSES.items()}
     document["paper"]["sweep_rmse_nmm"] = PAPER_SWEEP_RMSE
     document["mujoco"] = {
@@ -325,21 +352,14 @@ def main(argv=None) -> int:
         },
     }
     document["engines"] = None if engines is None else engines.to_dict()
-    (out / JSON_FILE).write_text(json.dumps(document, indent=1) + "\n", encoding="utf-8")
-    written = [out / JSON_FILE]
+    written = [write_json_atomic(out / JSON_FILE, document)]
     if not args.no_figures:
         second = {name: (r.time, r.q) for name, (r, _) in mujoco.items()} if mujoco else None
         written += save_figure(plot_responses(report.conditions, second), out / "responses")
         written += save_figure(plot_diagnostics(report.conditions), out / "diagnostics")
         if report.sweep is not None:
             written += save_figure(plot_sweep(report.sweep), out / "sweep")
-    print(format_table(report, mujoco))
-    if engines is not None:
-        print(format_engine_table(engines))
-    if not mujoco:
-        print(f"MuJoCo: {mujoco_status}")
-    say("wrote " + ", ".join(str(p) for p in written))
-    return 0
+    return written
 
 
 if __name__ == "__main__":

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ConfigError
+
 __all__ = ["json_ready", "write_bytes_atomic", "write_text_atomic", "write_json_atomic", "read_json"]
 
 
@@ -70,6 +72,30 @@ def write_json_atomic(path: str | os.PathLike, data) -> Path:
     return write_text_atomic(path, json.dumps(json_ready(data), indent=2, allow_nan=False) + "\n")
 
 
-def read_json(path: str | os.PathLike):
-    """The parsed content of a JSON file."""
-    return json.loads(Path(path).read_text(encoding="utf-8"))
+def read_json(path: str | os.PathLike, *, expect: type | None = None, what: str = "JSON file"):
+    """The parsed content of a JSON file.
+
+    Args:
+        path: The file.
+        expect: If given (``dict``, ``list``), the top-level value must be of this type.
+        what: What the file is, for messages (``results file``, ``conditions file``).
+
+    Raises:
+        ConfigError: Unreadable, not UTF-8, not valid JSON (e.g. truncated), or of the wrong top-level
+            type; one line naming the file.
+    """
+    path = Path(path)
+    try:
+        value = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ConfigError(f"cannot read the {what} {path}: {exc.strerror or exc}", key=str(path)) from exc
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"the {what} {path} is not UTF-8 text: {exc.reason}", key=str(path)) from exc
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"the {what} {path} is not valid JSON (truncated?): {exc}", key=str(path)) from exc
+    if expect is not None and not isinstance(value, expect):
+        kind = {dict: "an object", list: "a list"}.get(expect, expect.__name__)
+        raise ConfigError(
+            f"the {what} {path} must hold {kind}, got {type(value).__name__}", key=str(path), value=type(value).__name__
+        )
+    return value

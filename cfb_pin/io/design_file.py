@@ -14,12 +14,21 @@ import json
 import math
 import os
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import DesignError
+from ..errors import ConfigError, DesignError
 from ..model.design import PARAMETER_NAMES, PARAMETER_UNITS, PRESETS, Design, get_preset
 
-__all__ = ["DESIGN_KEY", "load_design", "design_from_json", "save_design"]
+__all__ = [
+    "DESIGN_KEY",
+    "LoadedDesign",
+    "load_design",
+    "load_run",
+    "problem_from_results",
+    "design_from_json",
+    "save_design",
+]
 
 #: Key under which a wrapping JSON object (e.g. ``results.json``) holds the design mapping.
 DESIGN_KEY = "design"
@@ -74,6 +83,60 @@ def design_from_json(document, source: str = "<json>") -> Design:
                 allowed="finite number",
             )
     return Design.from_dict({n: float(mapping[n]) for n in PARAMETER_NAMES})
+
+
+@dataclass(frozen=True)
+class LoadedDesign:
+    """A design and, when it came from a results file, the problem it was optimized on.
+
+    Attributes:
+        design: The design.
+        problem: The results file's problem (target, workspace, material, ...; its weights the design's),
+            or None for a preset or a plain design file.
+        source: The preset name or file path.
+    """
+
+    design: Design
+    problem: object | None
+    source: str
+
+
+def problem_from_results(document: Mapping, source: str):
+    """The :class:`~cfb_pin.model.problem.Problem` stored in a results document (weights: the design's).
+
+    Raises:
+        ConfigError: The stored problem or weights are invalid; the message names ``source``.
+    """
+    from ..model.problem import Weights
+    from ..optim.config import config_from_dict
+
+    try:
+        problem = config_from_dict(document["problem"]).problem
+        w = document.get("weights")
+        if isinstance(w, Mapping):
+            problem = problem.replace(weights=Weights(w["torque"], w["inertia"], w["mass"]))
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: its stored problem is invalid: {exc}", key=exc.key, value=exc.value) from exc
+    except (KeyError, TypeError) as exc:
+        raise ConfigError(f"{source}: its stored weights are incomplete ({exc})", key="weights") from exc
+    return problem
+
+
+def load_run(spec: str | os.PathLike) -> LoadedDesign:
+    """Like :func:`load_design`, and also the problem when ``spec`` is a results file (it has a ``problem``).
+
+    Raises:
+        DesignError: As :func:`load_design`.
+        ConfigError: The results file's problem is invalid.
+    """
+    design = load_design(spec)
+    path = Path(os.fspath(spec))
+    problem = None
+    if path.is_file():
+        document = json.loads(path.read_text(encoding="utf-8"))  # load_design read it once already
+        if isinstance(document, Mapping) and isinstance(document.get("problem"), Mapping):
+            problem = problem_from_results(document, str(path))
+    return LoadedDesign(design, problem, os.fspath(spec))
 
 
 def load_design(spec: str | os.PathLike) -> Design:

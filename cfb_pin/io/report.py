@@ -11,7 +11,6 @@ package's model evaluated on the designs they hold); nothing is typed in by hand
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -21,10 +20,11 @@ from .. import plots
 from ..errors import ConfigError
 from ..model.design import Design
 from ..model.evaluator import evaluate
-from ..model.problem import Problem, Weights
-from ..optim.config import config_from_dict
+from ..model.problem import Problem
 from ..optim.selection import com_offsets
-from .atomic import write_json_atomic, write_text_atomic
+from .atomic import read_json, write_json_atomic, write_text_atomic
+from .design_file import design_from_json, problem_from_results
+from .folder import OutputFolder, verify_folder
 from .results import parameter_table, scan_table_rows, table_latex, table_markdown
 
 __all__ = ["ResultsFolder", "ResponseSeries", "Report", "load_results", "load_responses", "build_report"]
@@ -61,16 +61,40 @@ def load_results(folder) -> ResultsFolder:
         raise ConfigError(
             f"{path} not found: give a folder written by python -m cfb_pin.optimize", key="results", value=str(folder)
         )
-    document = json.loads(path.read_text(encoding="utf-8"))
+    verify_folder(folder)
+    document = read_json(path, expect=dict, what="results file")
     for key in ("design", "weights", "problem"):
         if key not in document:
             raise ConfigError(f"{path} has no '{key}' key: not a cfb_pin results file", key=key, value=str(path))
-    problem = config_from_dict(document["problem"]).problem
-    problem = problem.replace(weights=Weights.coerce(document["weights"]))
+    problem = problem_from_results(document, str(path))
     torque_only = None
-    if document.get("kind") == "scan" and document.get("scan", {}).get("torque_only"):
-        torque_only = Design.from_dict(document["scan"]["torque_only"]["design"])
-    return ResultsFolder(folder, document, problem, Design.from_dict(document["design"]), torque_only)
+    if document.get("kind") == "scan":
+        _check_scan(document.get("scan"), path)
+        if document["scan"].get("torque_only"):
+            torque_only = design_from_json(document["scan"]["torque_only"], f"{path} (scan torque_only)")
+    return ResultsFolder(folder, document, problem, design_from_json(document, str(path)), torque_only)
+
+
+_ROW_METRICS = ("E_T", "I_mean", "M", "d_G", "J")
+
+
+def _check_scan(scan, path: Path) -> None:
+    """Raise ConfigError unless a scan results.json holds entries with weights and metrics and a selection."""
+    if not isinstance(scan, dict) or not isinstance(scan.get("entries"), list) or not scan["entries"]:
+        raise ConfigError(f"{path}: a scan results file needs a 'scan' object with a list of entries", key="scan")
+    selection = scan.get("selection")
+    if not isinstance(selection, dict) or not isinstance(selection.get("index"), int):
+        raise ConfigError(f"{path}: the scan has no selection index", key="scan.selection")
+    for i, entry in enumerate(scan["entries"]):
+        name = entry.get("name", f"#{i}") if isinstance(entry, dict) else f"#{i}"
+        metrics = entry.get("metrics") if isinstance(entry, dict) else None
+        weights = entry.get("weights") if isinstance(entry, dict) else None
+        if not isinstance(metrics, dict) or any(not isinstance(metrics.get(k), (int, float)) for k in _ROW_METRICS):
+            raise ConfigError(
+                f"{path}: scan entry {name} has no complete 'metrics' ({', '.join(_ROW_METRICS)})", key="scan.entries"
+            )
+        if not isinstance(weights, list) or len(weights) != 3:
+            raise ConfigError(f"{path}: scan entry {name} has no 'weights' [w_T, w_I, w_M]", key="scan.entries")
 
 
 @dataclass(frozen=True)
@@ -119,6 +143,22 @@ def load_responses(validation: dict) -> tuple[list[ResponseSeries], dict]:
     return responses, mujoco
 
 
+def _load_validation(path: Path, design: Design, results_folder: Path):
+    """The validation.json document for ``design`` (None if the file does not exist)."""
+    if not path.is_file():
+        return None
+    document = read_json(path, expect=dict, what="validation file")
+    if document.get("design") != design.to_dict():
+        raise ConfigError(
+            f"{path} validates a different design than {results_folder}/results.json", key="validation", value=str(path)
+        )
+    try:
+        load_responses(document)
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise ConfigError(f"{path}: not a complete validation file (missing or bad {exc})", key="validation") from exc
+    return document
+
+
 @dataclass(frozen=True)
 class Report:
     """What :func:`build_report` wrote and the data each figure was drawn from.
@@ -146,7 +186,21 @@ def build_report(results_folder, out=None, validation=None) -> Report:
     """
     results = load_results(results_folder)
     out = Path(out) if out is not None else results.folder / "figures"
-    out.mkdir(parents=True, exist_ok=True)
+    validation_path = Path(validation) if validation is not None else results.folder / "validation" / "validation.json"
+    validation_doc = _load_validation(validation_path, results.design, results.folder)
+    drawn = {}
+
+    def write(stage: Path) -> list[Path]:
+        drawn["files"], drawn["data"], drawn["notes"] = _draw(results, validation_doc, validation_path, stage)
+        return drawn["files"]
+
+    with OutputFolder(out, "python -m cfb_pin.report") as folder:
+        files = folder.publish(write)
+    return Report(tuple(files), drawn["data"], tuple(drawn["notes"]))
+
+
+def _draw(results: ResultsFolder, validation_doc, validation_path: Path, out: Path):
+    """Write every figure and table into ``out``; return (files, data, notes)."""
     design, problem = results.design, results.problem
     evaluation = evaluate(design, problem)
     files, data, notes = [], {}, []
@@ -154,15 +208,6 @@ def build_report(results_folder, out=None, validation=None) -> Report:
     def save(figure, stem, series):
         files.extend(plots.save_figure(figure, out / stem))
         data[stem] = {k: np.asarray(v, dtype=float).tolist() for k, v in series.items()}
-
-    validation_path = Path(validation) if validation is not None else results.folder / "validation" / "validation.json"
-    validation_doc = json.loads(validation_path.read_text(encoding="utf-8")) if validation_path.is_file() else None
-    if validation_doc is not None and validation_doc.get("design") != design.to_dict():
-        raise ConfigError(
-            f"{validation_path} validates a different design than {results.folder}/results.json",
-            key="validation",
-            value=str(validation_path),
-        )
 
     weight_range = "[0, 0.5], step 0.1" if results.is_scan else "given"
     rows = parameter_table(design, problem.weights, evaluation, problem, weight_range)
@@ -256,4 +301,4 @@ def build_report(results_folder, out=None, validation=None) -> Report:
         else:
             notes.append("torque_fidelity: needs a scan (torque-only design) and the validation sweep")
     files.append(write_json_atomic(out / "report.json", {"data": data, "notes": notes, "results": str(results.folder)}))
-    return Report(tuple(files), data, tuple(notes))
+    return files, data, notes

@@ -28,7 +28,7 @@ from ..model.geometry import pose
 from ..model.mass_properties import components
 from ..model.problem import Problem, Weights
 from ..optim.selection import com_offsets
-from .atomic import json_ready, write_json_atomic, write_text_atomic
+from .atomic import json_ready, read_json, write_json_atomic, write_text_atomic
 
 __all__ = [
     "RESULTS_SCHEMA",
@@ -44,6 +44,8 @@ __all__ = [
     "heatmap_figure",
     "write_results",
     "write_scan_outputs",
+    "check_folder_kind",
+    "design_rescue",
 ]
 
 #: Version of the results.json layout.
@@ -424,3 +426,38 @@ def write_scan_outputs(folder, entries, selection) -> list[Path]:
     if len({r["w_I"] for r in rows}) > 1 and len({r["w_M"] for r in rows}) > 1:
         paths += heatmap_figure(folder / "heatmap", rows)
     return paths
+
+
+def check_folder_kind(folder, kind: str) -> None:
+    """Refuse to write a ``kind`` (``single`` or ``scan``) results folder over one of the other kind.
+
+    Raises:
+        ConfigError: ``folder`` holds a scan (its ``scan/scan.json`` or a scan results.json) and ``kind`` is
+            ``single``, or a single run's results.json and ``kind`` is ``scan``.
+    """
+    from ..errors import ConfigError
+    from ..optim.scan import SCAN_FOLDER
+
+    folder = Path(folder)
+    existing = None
+    if (folder / "results.json").is_file():
+        existing = read_json(folder / "results.json", expect=dict, what="results file").get("kind")
+    if kind == "single" and (existing == "scan" or (folder / SCAN_FOLDER / "scan.json").is_file()):
+        other = "a weight scan"
+    elif kind == "scan" and existing == "single":
+        other = "a single run"
+    else:
+        return
+    raise ConfigError(
+        f"{folder} holds the results of {other}; a {'single run' if kind == 'single' else 'scan'} would overwrite "
+        f"them: choose another --out",
+        key="--out",
+        value=str(folder),
+    )
+
+
+def design_rescue(design: Design) -> str:
+    """The design as one line of JSON, said when its results cannot be written (so a long run is not lost)."""
+    import json
+
+    return f"the design (mm, rad, N/mm) is {json.dumps(design.to_dict())}"

@@ -163,7 +163,9 @@ def condition_from_spec(spec: Mapping) -> Condition:
 
 
 def conditions_from_specs(specs: Sequence[Mapping]) -> tuple[Condition, ...]:
-    """Several conditions from a list of specs (see :func:`condition_from_spec`); names must be unique."""
+    """Several conditions from a list of specs (see :func:`condition_from_spec`); at least one, names unique."""
+    if len(specs) == 0:
+        raise ConfigError("the list of conditions is empty: give at least one condition", key="conditions", value=[])
     conditions = tuple(condition_from_spec(s) for s in specs)
     names = [c.name for c in conditions]
     if len(set(names)) != len(names):

@@ -73,6 +73,7 @@ def simulate_condition_mujoco(
     options: MjcfOptions | None = None,
     record_interval: float = 1e-3,
     initial_positions: dict | None = None,
+    material=None,
 ) -> EngineResponse:
     """Simulate ``condition`` on the MJCF of ``design`` in MuJoCo (carriers prescribed kinematically).
 
@@ -84,6 +85,7 @@ def simulate_condition_mujoco(
         record_interval: Time between recorded samples, s (rounded to whole steps).
         initial_positions: Optional ``{joint name: value}`` initial configuration (rad / m), e.g. from the
             Pinocchio model's closed initial state; default: the installed pose with the carriers at u(0).
+        material: :class:`~cfb_pin.model.mass_properties.Material` of every part (default aluminium).
 
     Raises:
         OptionalDependencyError: MuJoCo is not installed.
@@ -98,7 +100,7 @@ def simulate_condition_mujoco(
             key="options.carrier_servo_gain",
             value=options.carrier_servo_gain,
         )
-    run = _MujocoRun(mujoco, actuator_mjcf(design, layout=layout, options=options))
+    run = _MujocoRun(mujoco, actuator_mjcf(design, layout=layout, options=options, material=material))
     h = float(run.model.opt.timestep)
     steps = max(1, int(math.ceil(condition.duration / h - 1e-9)))
     every = max(1, int(round(record_interval / h)))

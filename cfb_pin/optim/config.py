@@ -376,6 +376,12 @@ def load_config(path: str | os.PathLike, base: RunConfig | None = None) -> RunCo
         raise ConfigError(
             f"Cannot read the configuration file '{path}': {exc.strerror or exc}", key="config", value=str(path)
         ) from exc
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"'{path}' is not a TOML file: byte {exc.start} is not UTF-8 text ({exc.reason})",
+            key="config",
+            value=str(path),
+        ) from exc
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -26,7 +26,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import pickle
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -44,11 +43,12 @@ from pymoo.termination.max_gen import MaximumGenerationTermination
 
 from .._checks import check_integer
 from ..errors import ConfigError
-from ..io.atomic import json_ready, write_bytes_atomic
+from ..io.atomic import json_ready
 from ..model.design import PARAMETER_NAMES, Design
 from ..model.evaluator import BatchEvaluator
 from ..model.objective import CONSTRAINT_NAMES
 from ..model.problem import Problem
+from .checkpoint import load_checkpoint, save_checkpoint
 from .settings import GASettings
 
 __all__ = [
@@ -208,41 +208,64 @@ class ArrayGA(Algorithm):
 
     def _setup(self, problem, **kwargs) -> None:
         if self.checkpoint is not None and self.checkpoint.exists():
-            try:
-                state = pickle.loads(self.checkpoint.read_bytes())
-            except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ValueError):
-                state = None
-            if isinstance(state, dict) and state.get("fingerprint") == self.fingerprint:
-                self._restore(state)
+            loaded = load_checkpoint(self.checkpoint)  # plain data only: never unpickled
+            if loaded is not None and loaded[1].get("fingerprint") == self.fingerprint:
+                try:
+                    self._restore(*loaded)
+                except (KeyError, TypeError, ValueError):
+                    pass  # a damaged checkpoint is ignored: the search starts afresh
 
-    def _state(self) -> dict:
-        return {
-            "fingerprint": self.fingerprint,
+    def _state(self) -> tuple[dict, dict]:
+        stall = self.termination.criteria[1]
+        arrays = {
             "X": self.X,
             "F": self.F,
             "G": self.G,
             "CV": self.CV,
-            "n_iter": self.n_iter,
-            "n_evaluations": self.n_evaluations,
             "best_history": self.best_history,
             "violation_history": self.violation_history,
-            "rng": self.random_state.bit_generator.state,
-            "termination": self.termination,
+            "stall_history": stall.history,
         }
+        meta = {
+            "fingerprint": self.fingerprint,
+            "n_iter": int(self.n_iter),
+            "n_evaluations": int(self.n_evaluations),
+            "rng": self.random_state.bit_generator.state,
+            "stalled_for": int(stall.stalled_for),
+            "anchor": [int(stall._anchor[0]), float(stall._anchor[1])],
+        }
+        return arrays, meta
 
-    def _restore(self, state: dict) -> None:
-        self.X, self.F, self.G, self.CV = state["X"], state["F"], state["G"], state["CV"]
-        self.n_iter, self.n_evaluations = state["n_iter"], state["n_evaluations"]
-        self.best_history, self.violation_history = list(state["best_history"]), list(state["violation_history"])
-        self.random_state.bit_generator.state = state["rng"]
-        self.termination = state["termination"]
+    def _restore(self, arrays: dict, meta: dict) -> None:
+        """Resume from a checkpoint's arrays and metadata (checked first: nothing changes if they do not fit)."""
+        X, F, G, CV = (arrays[k] for k in ("X", "F", "G", "CV"))
+        n, n_iter = len(X), meta["n_iter"]
+        if (
+            X.shape != (n, self.problem.n_var)
+            or F.shape != (n,)
+            or CV.shape != (n,)
+            or G.shape != (n, self.problem.n_ieq_constr)
+            or not isinstance(n_iter, int)
+            or n_iter < 2
+            or len(arrays["best_history"]) != n_iter - 1
+        ):
+            raise ValueError("checkpoint arrays do not fit this problem")
+        generator = type(self.random_state.bit_generator)()
+        generator.state = meta["rng"]  # validates the stored state
+        stall = self.termination.criteria[1]
+        stall.history, stall.stalled_for = list(arrays["stall_history"]), int(meta["stalled_for"])
+        stall._anchor = (int(meta["anchor"][0]), float(meta["anchor"][1]))
+        self.X, self.F, self.G, self.CV = X, F, G, CV
+        self.n_iter, self.n_evaluations = n_iter, int(meta["n_evaluations"])
+        self.best_history, self.violation_history = list(arrays["best_history"]), list(arrays["violation_history"])
+        self.random_state.bit_generator.state = meta["rng"]
         self.start_time = time.time()
         self.is_initialized = True
         self.resumed_generations = self.n_iter - 1
         self._set_optimum()
 
     def _save_checkpoint(self) -> None:
-        write_bytes_atomic(self.checkpoint, pickle.dumps(self._state(), protocol=pickle.HIGHEST_PROTOCOL))
+        save_checkpoint(self.checkpoint, *self._state())
 
     # -- pymoo interface -------------------------------------------------------------------------------
 

@@ -27,6 +27,7 @@ from ..errors import ConfigError
 from ..io.atomic import json_ready, read_json, write_json_atomic
 from ..model.design import Design
 from ..model.evaluator import BatchEvaluator, evaluate
+from ..model.objective import METRIC_NAMES
 from ..model.problem import Problem, Weights
 from .protocol import TORQUE_ONLY_WEIGHTS, run_protocol, torque_only_problem, weights_seed
 from .selection import DesignComparison, Selection, compare_designs, select_compromise
@@ -224,11 +225,18 @@ def _pool(workers: int):
 
 
 def _load(path: Path, fingerprint_hash: str) -> dict | None:
+    """A finished combination's record, or None if missing, damaged, incomplete or of another scan (recomputed)."""
     try:
         record = read_json(path)
     except (OSError, ValueError):
         return None
-    return record if isinstance(record, dict) and record.get("fingerprint") == fingerprint_hash else None
+    if not isinstance(record, dict) or record.get("fingerprint") != fingerprint_hash:
+        return None
+    try:
+        entry = ScanEntry.from_record(record)
+    except (KeyError, TypeError, ValueError, AttributeError):
+        return None
+    return record if all(isinstance(entry.metrics.get(k), (int, float)) for k in METRIC_NAMES) else None
 
 
 def _check_folder(scan_folder: Path, fingerprint: dict, resume: bool) -> None:
@@ -241,7 +249,7 @@ def _check_folder(scan_folder: Path, fingerprint: dict, resume: bool) -> None:
                 key="out",
                 value=str(scan_folder),
             )
-        stored = read_json(marker)
+        stored = read_json(marker, expect=dict, what="scan fingerprint file")
         if stored != fingerprint:
             differing = sorted(k for k in set(stored) | set(fingerprint) if stored.get(k) != fingerprint.get(k))
             raise ConfigError(

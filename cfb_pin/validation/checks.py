@@ -15,16 +15,18 @@ Simulation quantities are SI; reports give angles in rad and torques in N mm.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..description.parts import ActuatorLayout
-from ..errors import ConfigError
+from ..errors import ConfigError, NumericalError
 from ..model.antagonistic import branch_curve
 from ..model.conditions import default_conditions
 from ..model.design import Design
 from ..model.histories import Constant
+from ..model.mass_properties import Material
 from ..model.target import PAPER_TARGET, PAPER_WORKSPACE, Target, Workspace
 from ..multibody.integrate import SimulationSettings, simulate
 from ..units import nm_to_nmm
@@ -39,6 +41,9 @@ __all__ = [
     "energy_check",
     "ValidationReport",
     "validate_design",
+    "MIN_STEPS",
+    "MIN_RECORDED_SAMPLES",
+    "check_sampling",
     # the entry points of a validation session, re-exported for notebooks: owned by .models and .responses
     "actuator_model",
     "simulate_condition",
@@ -102,6 +107,40 @@ class SweepReport:
                 for k in ("flexion", "torque", "null_space_torque", "analytic_torque", "target_torque", "loop_gap")
             },
         }
+
+
+#: Fewest integration steps a condition may take (a coarser step misses the ramps and the output's ~5 Hz mode).
+MIN_STEPS = 50
+#: Fewest recorded samples a condition may have (its RMSE and max error are computed from them).
+MIN_RECORDED_SAMPLES = 20
+
+
+def check_sampling(conditions, settings: SimulationSettings) -> None:
+    """Refuse a time step or record interval too coarse for any of ``conditions`` (before simulating).
+
+    Raises:
+        ConfigError: A condition would take fewer than :data:`MIN_STEPS` steps or record fewer than
+            :data:`MIN_RECORDED_SAMPLES` samples; the message gives the largest value that works.
+    """
+    for condition in conditions:
+        duration = condition.duration
+        if duration / settings.time_step < MIN_STEPS:
+            raise ConfigError(
+                f"--time-step {settings.time_step:g} s is too large: condition '{condition.name}' lasts {duration:g} s "
+                f"and needs at least {MIN_STEPS} steps (time step <= {duration / MIN_STEPS:g} s; default 1e-4 s)",
+                key="time_step",
+                value=settings.time_step,
+            )
+        interval = settings.record_every * settings.time_step
+        samples = int(math.floor(duration / interval + 1e-9)) + 1
+        if samples < MIN_RECORDED_SAMPLES:
+            raise ConfigError(
+                f"--record-interval {settings.record_interval:g} s records {samples} samples of condition "
+                f"'{condition.name}' ({duration:g} s); its RMSE needs at least {MIN_RECORDED_SAMPLES} "
+                f"(record interval <= {duration / (MIN_RECORDED_SAMPLES - 1):g} s)",
+                key="record_interval",
+                value=settings.record_interval,
+            )
 
 
 def quasi_static_sweep(
@@ -188,6 +227,7 @@ def energy_check(
     duration: float = 1.0,
     layout: ActuatorLayout | None = None,
     settings: SimulationSettings | None = None,
+    material: Material | None = None,
 ) -> EnergyReport:
     """Release the undamped output from rest, displaced from equilibrium, with the carriers held.
 
@@ -199,7 +239,7 @@ def energy_check(
         layout: Actuator file choices.
         settings: Integration settings.
     """
-    actuator = actuator_model(design, layout, damping=0.0)
+    actuator = actuator_model(design, layout, damping=0.0, material=material)
     u1, u2 = (float(c) for c in carriers)
     q0 = actuator.closed_configuration(u1, u2, 0.5 * (u1 + u2) + float(output_offset))
     v0 = np.zeros(actuator.system.model.nv)
@@ -291,6 +331,7 @@ def validate_design(
     convergence: bool = False,
     workspace: Workspace = PAPER_WORKSPACE,
     target: Target = PAPER_TARGET,
+    material: Material | None = None,
     progress=None,
 ) -> ValidationReport:
     """Run the conditions (default: the paper's three), the sweep, the energy check and optionally step halving.
@@ -305,17 +346,29 @@ def validate_design(
         convergence: Re-run every condition at half the step and compare.
         workspace: Flexion samples of the sweep.
         target: Target torque the sweep's RMSE refers to.
+        material: Material of every part (default aluminium; pass a results file's).
         progress: Optional callable receiving one-line progress messages.
     """
     say = progress or (lambda message: None)
     layout = ActuatorLayout() if layout is None else layout
     settings = SimulationSettings() if settings is None else settings
     conditions = default_conditions() if conditions is None else tuple(conditions)
-    actuator = actuator_model(design, layout)
+    if not conditions:
+        raise ConfigError("validate_design needs at least one condition", key="conditions", value=[])
+    check_sampling(conditions, settings)
+    actuator = actuator_model(design, layout, material=material)
     reports = []
     for condition in conditions:
         say(f"condition '{condition.name}' ({condition.duration:g} s at a {settings.time_step:g} s step)")
-        reports.append(simulate_condition(actuator, condition, settings))
+        try:
+            reports.append(simulate_condition(actuator, condition, settings))
+        except NumericalError as exc:
+            raise ConfigError(
+                f"condition '{condition.name}': {exc}; the time step {settings.time_step:g} s is too large for this "
+                f"design's dynamics: use a smaller --time-step (default 1e-4 s)",
+                key="time_step",
+                value=settings.time_step,
+            ) from exc
     checks = []
     if convergence:
         for condition in conditions:
@@ -328,7 +381,7 @@ def validate_design(
     energy_report = None
     if energy:
         say("energy check (no damping, carriers held)")
-        energy_report = energy_check(design, layout=layout, settings=settings)
+        energy_report = energy_check(design, layout=layout, settings=settings, material=material)
     return ValidationReport(
         design=design,
         layout=layout,

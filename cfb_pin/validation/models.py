@@ -17,6 +17,7 @@ from ..description.urdf import actuator_urdf, branch_urdf
 from ..model.antagonistic import equilibrium, output_stiffness, reference_response
 from ..model.conditions import Condition
 from ..model.design import Design
+from ..model.mass_properties import Material
 from ..multibody.loader import LoopModel, load_model
 from ..multibody.system import ConstrainedSystem
 from ..units import nm_to_nmm
@@ -69,7 +70,9 @@ class ActuatorModel:
         ).q
 
 
-def actuator_model(design: Design, layout: ActuatorLayout | None = None, *, damping=None) -> ActuatorModel:
+def actuator_model(
+    design: Design, layout: ActuatorLayout | None = None, *, damping=None, material: Material | None = None
+) -> ActuatorModel:
     """Build the actuator system of ``design``.
 
     Args:
@@ -78,9 +81,10 @@ def actuator_model(design: Design, layout: ActuatorLayout | None = None, *, damp
             output joint's viscous damping, N m s/rad).
         damping: Override of the per-dof damping, (nv,) or one value for all dofs, N m s/rad (e.g. 0.0 for
             energy checks).
+        material: Material of every part (default aluminium; a results file's problem carries its own).
     """
     layout = ActuatorLayout() if layout is None else layout
-    loop_model = load_model(actuator_urdf(design, layout=layout))
+    loop_model = load_model(actuator_urdf(design, layout=layout, material=material))
     system = ConstrainedSystem.from_loop_model(loop_model, damping=damping)
     return ActuatorModel(design=design, layout=layout, loop_model=loop_model, system=system)
 

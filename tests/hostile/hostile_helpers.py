@@ -9,7 +9,7 @@ import os
 import subprocess
 from pathlib import Path
 
-__all__ = ["run_command", "assert_one_line_error", "snapshot", "read_only"]
+__all__ = ["run_command", "assert_one_line_error", "snapshot", "read_only", "tiny_config", "TINY_TOML"]
 
 
 def run_command(capsys, command: str, argv: list[str]) -> tuple[int, str, str]:
@@ -61,3 +61,23 @@ def read_only(folder):
         yield folder
     finally:
         subprocess.run(["chattr", "-i", str(folder)], check=True)
+
+
+TINY_TOML = """\
+seed = 1
+[workspace]
+samples = 40
+[ga]
+population = 16
+generations = 6
+stall_generations = 6
+[polish]
+enabled = false
+"""
+
+
+def tiny_config(folder) -> Path:
+    """A TOML run of a few seconds (40 samples, 16 designs x 6 generations, no IPOPT)."""
+    path = Path(folder) / "tiny.toml"
+    path.write_text(TINY_TOML)
+    return path
