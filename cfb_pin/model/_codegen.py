@@ -6,7 +6,9 @@ Two kinds of library evaluate a function over the rows of a population, both cal
 (``<name>_simd``, a vector of rows at a time). The cache lives in ``$CFB_PIN_CACHE`` (default
 ``~/.cache/cfb_pin``), keyed by a hash of the C source (which fixes the vector width), the package and
 CasADi versions, the compiler and its flags (which fix the instruction set), so a changed model never
-loads stale code. Where no compiler works, callers fall back to CasADi's virtual machine with a
+loads stale code; each library's SHA-256 is recorded beside it and a library that does not match it (a
+damaged or foreign file) is rebuilt, never loaded (:mod:`cfb_pin.model._libcache`). Where no compiler
+works, callers fall back to CasADi's virtual machine with a
 :class:`CompilerWarning`.
 """
 
@@ -25,6 +27,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from ._libcache import is_verified, library_folder, store_library
 from ._simd import UnsupportedOperation, VectorTarget, simd_source, vector_target
 
 __all__ = [
@@ -155,10 +158,10 @@ def _build(name: str, source: str, flags, compiler: str, use_cache: bool) -> tup
     from .._version import __version__
 
     key = hashlib.sha256(f"{source}|{__version__}|{ca.__version__}|{' '.join(flags)}|{compiler}".encode()).hexdigest()
-    target = cache_dir() / f"{name}_{key[:20]}.so"
-    if use_cache and target.exists():
+    folder, _ = library_folder(cache_dir())  # a read-only cache: a temporary folder, with a warning
+    target = folder / f"{name}_{key[:20]}.so"
+    if use_cache and is_verified(target):  # a library whose recorded SHA-256 mismatches is rebuilt, not loaded
         return target, ""
-    target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="cfb_pin_cg_") as tmp:
         source_path = Path(tmp) / f"{name}.c"
         source_path.write_text(source)
@@ -169,7 +172,7 @@ def _build(name: str, source: str, flags, compiler: str, use_cache: bool) -> tup
         if result.returncode != 0:
             partial.unlink(missing_ok=True)
             return None, result.stderr.strip()[:500]
-        os.replace(partial, target)  # atomic: concurrent processes never load a half-written file
+        store_library(partial, target)  # atomic rename, then its SHA-256 beside it
     return target, ""
 
 

@@ -97,4 +97,5 @@ def test_compiled_code_is_cached_and_keyed_by_source(monkeypatch, tmp_path):
     out = np.empty((2, 3))
     other.batch([np.ascontiguousarray([[0.0, 1.0, 2.0], [3.0, 4.0, 5.0]])], [out])
     np.testing.assert_allclose(out, np.cos([[0, 1, 2], [3, 4, 5]]), rtol=1e-15)
-    assert sorted(p.suffix for p in tmp_path.iterdir()) == [".so", ".so"]  # no partial files left
+    # no partial files left; each library has its SHA-256 beside it
+    assert sorted(p.suffix for p in tmp_path.iterdir()) == [".sha256", ".sha256", ".so", ".so"]

@@ -1,0 +1,113 @@
+"""The compiled-library cache: a checked folder, each library's SHA-256 beside it, a mismatch rebuilt, not loaded."""
+
+from __future__ import annotations
+
+import atexit
+import hashlib
+import os
+import shutil
+import tempfile
+import warnings
+from pathlib import Path
+
+from ..errors import ConfigError
+
+__all__ = ["CacheWarning", "library_folder", "is_verified", "store_library"]
+
+_HASH_SUFFIX = ".sha256"
+_PRIVATE: list[Path] = []
+
+
+class CacheWarning(RuntimeWarning):
+    """The library cache cannot be written: libraries are compiled into a temporary folder and not kept."""
+
+
+def _private_folder() -> Path:
+    if not _PRIVATE:
+        folder = Path(tempfile.mkdtemp(prefix="cfb_pin_lib_"))
+        atexit.register(shutil.rmtree, folder, True)
+        _PRIVATE.append(folder)
+    return _PRIVATE[0]
+
+
+def _writable(folder: Path) -> bool:
+    try:
+        handle, probe = tempfile.mkstemp(prefix=".probe-", dir=folder)
+    except OSError:
+        return False
+    os.close(handle)
+    os.unlink(probe)
+    return True
+
+
+def library_folder(folder: Path, variable: str = "CFB_PIN_CACHE") -> tuple[Path, bool]:
+    """(folder to build libraries in, whether it is the persistent cache).
+
+    Args:
+        folder: The configured cache folder (created if missing).
+        variable: The environment variable that configures it, for messages.
+
+    Raises:
+        ConfigError: ``folder`` is a file (or below one): the message names the variable.
+    """
+    if folder.exists() and not folder.is_dir():
+        raise ConfigError(
+            f"{variable}={folder} is a file, not a folder: point {variable} at a folder (or unset it to use "
+            f"~/.cache/cfb_pin)",
+            key=variable,
+            value=str(folder),
+        )
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        if isinstance(exc, (FileExistsError, NotADirectoryError)):
+            raise ConfigError(
+                f"{variable}={folder} cannot be a folder ({exc.strerror}): point {variable} at a folder",
+                key=variable,
+                value=str(folder),
+            ) from exc
+        return _fallback(folder, exc.strerror or str(exc))
+    if not _writable(folder):
+        return _fallback(folder, "not writable")
+    return folder, True
+
+
+def _fallback(folder: Path, reason: str) -> tuple[Path, bool]:
+    warnings.warn(
+        f"the compiled-library cache {folder} is {reason}; compiling into a temporary folder that is not kept "
+        "(set CFB_PIN_CACHE to a writable folder to keep them)",
+        CacheWarning,
+        stacklevel=3,
+    )
+    return _private_folder(), False
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as stream:
+        for block in iter(lambda: stream.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def is_verified(library: Path) -> bool:
+    """Whether ``library`` exists and matches the SHA-256 recorded beside it (``<library>.sha256``)."""
+    try:
+        recorded = Path(f"{library}{_HASH_SUFFIX}").read_text(encoding="ascii").strip()
+        return recorded == _sha256(library)
+    except (OSError, UnicodeDecodeError):
+        return False
+
+
+def store_library(partial: Path, library: Path) -> Path:
+    """Move a freshly built ``partial`` to ``library`` (atomic rename) and record its SHA-256 beside it.
+
+    A reader that comes between the two steps sees a mismatch and rebuilds; it never loads an
+    unverified file.
+    """
+    from ..io.atomic import write_text_atomic
+
+    digest = _sha256(partial)
+    os.replace(partial, library)
+    write_text_atomic(f"{library}{_HASH_SUFFIX}", digest + "\n")
+    return library
