@@ -42,10 +42,12 @@ import pinocchio as pin
 from ..errors import UrdfError
 from .closure import ClosureSolution, LoopClosure
 from .elements import POINT_LOOP_TYPES, WELD_LOOP_TYPES, FourBar, LinearSpring, LoopJoint
+from .mass import inertia_problem
 from .topology import four_bar_of, revolute_axes
 
 __all__ = [
     "LoopModel",
+    "MECHANISMS",
     "load_model",
     "constraint_residual",
     "constraint_jacobian",
@@ -169,9 +171,12 @@ def _check_inertials(robot) -> set[str]:
         inertia = inertial.find("inertia")
         if mass is None or inertia is None:
             raise UrdfError(f"{what} needs both <mass> and <inertia> (missing inertia)", element=f"link {name}")
-        _number(mass, "value", f"{what} <mass>", minimum=0.0)
-        for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
-            _number(inertia, key, f"{what} <inertia>")
+        m = _number(mass, "value", f"{what} <mass>", minimum=0.0)
+        i = {key: _number(inertia, key, f"{what} <inertia>") for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+        tensor = [[i["ixx"], i["ixy"], i["ixz"]], [i["ixy"], i["iyy"], i["iyz"]], [i["ixz"], i["iyz"], i["izz"]]]
+        problem = inertia_problem(m, tensor)
+        if problem:
+            raise UrdfError(f"{what} is not a physical body: {problem}", element=f"link {name}")
         with_inertia.add(name)
     return with_inertia
 
@@ -286,17 +291,49 @@ def _read_loops(robot, model: pin.Model) -> list[LoopJoint]:
     return loops
 
 
-def load_model(source, *, require_four_bar: bool = True) -> LoopModel:
+#: The mechanisms cfb_pin writes, by robot name: (four-bar loops, degrees of freedom after closure).
+MECHANISMS = {"cfb_cte": ("branch", 1, 1), "cfb_vsa": ("actuator", 2, 3)}
+
+
+def _check_mechanism(loop_model: LoopModel, label: str, mechanism: str | None) -> None:
+    """Refuse a file named as one of cfb_pin's mechanisms whose loops or mobility are not that mechanism's."""
+    if mechanism is None:
+        return
+    expected = {kind: (loops, dof) for kind, loops, dof in MECHANISMS.values()}
+    if mechanism == "auto":
+        if loop_model.name not in MECHANISMS:
+            return
+        mechanism = MECHANISMS[loop_model.name][0]
+    if mechanism not in expected:
+        raise UrdfError(
+            f"mechanism must be 'auto', 'branch', 'actuator' or None, got {mechanism!r}", element="mechanism"
+        )
+    loops, dof = expected[mechanism]
+    found = loop_model.closure.degrees_of_freedom(pin.neutral(loop_model.model))
+    if len(loop_model.four_bars) != loops or found != dof:
+        raise UrdfError(
+            f"{label} is not a cfb_pin {mechanism}: it should close {loops} four-bar loop(s) and keep {dof} degree(s) "
+            f"of freedom, but closes {len(loop_model.four_bars)} and keeps {found} (a <loop_joint> deleted or added?)",
+            element="loop_joint",
+        )
+
+
+def load_model(source, *, require_four_bar: bool = True, mechanism: str | None = "auto") -> LoopModel:
     """Read a URDF with loop joints into a Pinocchio model and its closure constraints.
 
     Args:
         source: URDF text (starting with ``<``) or a path to a URDF file.
         require_four_bar: Refuse files that close no four-bar (no point loop joint).
+        mechanism: The mechanism the file must be: ``"branch"`` (one four-bar, 1 dof), ``"actuator"`` (two
+            four-bars, 3 dof), ``"auto"`` (the one its robot name says, if it is cfb_pin's ``cfb_cte`` or
+            ``cfb_vsa``) or None (no check).
 
     Raises:
         UrdfError: Unreadable or malformed XML, a Pinocchio parse failure, a loop joint naming an unknown link,
-            an unsupported loop type, a link with a missing/incomplete inertia, a moving body without mass,
-            or a loop that is not a four-bar branch. The error's ``element`` names the culprit.
+            an unsupported loop type, a link with a missing/incomplete or non-physical inertia (mass <= 0, not
+            positive definite, principal moments breaking the triangle inequality), a moving body without mass,
+            a loop that is not a four-bar branch, or a file that is not the expected ``mechanism``. The error's
+            ``element`` names the culprit.
     """
     text, label, robot = _parse(source)
     with_inertia = _check_inertials(robot)
@@ -317,7 +354,7 @@ def load_model(source, *, require_four_bar: bool = True) -> LoopModel:
     )
     if require_four_bar and not four_bars:
         raise UrdfError(f"{label} has no <loop_joint> closing a four-bar: not a four-bar branch", element="loop_joint")
-    return LoopModel(
+    loop_model = LoopModel(
         model=model,
         constraint_models=tuple(loop.constraint_model(model) for loop in loops),
         loop_joints=tuple(loops),
@@ -325,6 +362,8 @@ def load_model(source, *, require_four_bar: bool = True) -> LoopModel:
         springs=tuple(_read_spring(element, model) for element in robot.findall("spring")),
         name=robot.get("name", ""),
     )
+    _check_mechanism(loop_model, label, mechanism if require_four_bar or mechanism != "auto" else None)
+    return loop_model
 
 
 # ------------------------------------------------------------------ shortcuts to LoopModel.closure

@@ -13,7 +13,7 @@ import pinocchio as pin
 
 from .kinematics import as_configuration
 
-__all__ = ["MassProperties", "mass_properties"]
+__all__ = ["MassProperties", "mass_properties", "inertia_problem"]
 
 
 @dataclass(frozen=True)
@@ -71,3 +71,33 @@ def mass_properties(loop_model, q, reference=(0.0, 0.0, 0.0), axis=(0.0, 0.0, 1.
         centroidal_inertia=centroidal,
         centroidal_momentum_matrix=data.Ag.copy(),
     )
+
+
+def inertia_problem(mass: float, inertia, tolerance: float = 1e-9) -> str | None:
+    """Why a body's mass and rotational inertia (3x3 about its centre of mass) are not physical, or None.
+
+    A physical body has mass > 0 and a symmetric positive definite inertia whose principal moments obey the
+    triangle inequality I_a + I_b >= I_c (each moment is a sum of two squared coordinates over the body).
+
+    Args:
+        mass: kg (any consistent unit).
+        inertia: (3, 3) inertia tensor, kg m^2.
+        tolerance: Relative slack of the positivity and triangle tests (rounding of written files).
+    """
+    inertia = np.asarray(inertia, dtype=float)
+    if not mass > 0:
+        return f"its mass is {mass:g}, not > 0"
+    if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
+        return "its inertia is not a finite 3x3 tensor"
+    moments = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+    scale = max(float(np.max(np.abs(moments))), np.finfo(float).tiny)
+    if moments[0] <= tolerance * scale:
+        return (
+            f"its inertia tensor is not positive definite (principal moments {', '.join(f'{m:.3g}' for m in moments)})"
+        )
+    if moments[0] + moments[1] < moments[2] * (1 - tolerance):
+        return (
+            f"its principal moments {', '.join(f'{m:.3g}' for m in moments)} break the triangle inequality "
+            f"I1 + I2 >= I3"
+        )
+    return None
