@@ -19,11 +19,12 @@ from typing import ClassVar
 
 import numpy as np
 
-from .._checks import check_flag, check_table
+from .._checks import check_flag, check_integer, check_table
 from ..errors import ConfigError
 from .target_file import MIN_POINTS, read_curve_csv
 
 __all__ = [
+    "MAX_WORKSPACE_SAMPLES",
     "Workspace",
     "Target",
     "PolynomialTarget",
@@ -40,6 +41,15 @@ __all__ = [
 ZERO_TARGET = 1e-12
 
 
+#: Most workspace samples: the compiled model inlines every sample, and on a 2-core machine 1000 samples gave
+#: 5.4 MB of C that took ~5 min and 2.6 GB to compile (500: 2.4 MB, 80 s; 5000 did not compile in 300 s).
+MAX_WORKSPACE_SAMPLES = 1000
+_SAMPLES_REASON = (
+    "the compiled model inlines every sample: 1000 already take ~5 min and 2.6 GB of memory to compile, "
+    "more do not compile in reasonable time"
+)
+
+
 @dataclass(frozen=True)
 class Workspace:
     """Flexion samples over which torque, inertia and feasibility are evaluated.
@@ -47,7 +57,7 @@ class Workspace:
     Attributes:
         start: First flexion sample, rad.
         stop: Last flexion sample, rad (inclusive).
-        samples: Number of evenly spaced samples N (>= 2).
+        samples: Number of evenly spaced samples N, in [2, :data:`MAX_WORKSPACE_SAMPLES`].
     """
 
     start: float = 0.0
@@ -67,16 +77,7 @@ class Workspace:
                     key=f"workspace.{key}",
                     value=value,
                 )
-        if (
-            not (isinstance(self.samples, (int, np.integer)) and not isinstance(self.samples, bool))
-            or self.samples < 2
-            or self.samples > 100_000
-        ):
-            raise ConfigError(
-                f"workspace.samples must be an integer in [2, 100000], got {self.samples!r}",
-                key="workspace.samples",
-                value=self.samples,
-            )
+        check_integer(self.samples, "workspace.samples", 2, MAX_WORKSPACE_SAMPLES, why=_SAMPLES_REASON)
         if not self.stop > self.start:
             raise ConfigError(
                 f"workspace.stop ({self.stop}) must be greater than workspace.start ({self.start})",
