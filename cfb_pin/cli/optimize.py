@@ -184,13 +184,25 @@ def _configure(args):
     config = config.replace(problem=problem)
     if args.seed is not None:
         config = config.replace(seed=args.seed)
-    if args.quick:
+    if args.quick:  # only the GA's size: the config's other [ga] keys (operators, ftol) stay
+        quick = {k: getattr(GASettings.quick(), k) for k in ("population", "generations", "stall_generations")}
+        overridden = [
+            f"ga.{k} = {getattr(config.ga, k)}"
+            for k in quick
+            if getattr(config.ga, k) != getattr(GASettings(), k) and getattr(config.ga, k) != quick[k]
+        ]
+        if overridden:
+            print(f"note: --quick overrides the configuration's {', '.join(overridden)}", file=sys.stderr)
         config = config.replace(
-            ga=GASettings.quick(), polish=config.polish.__class__(**{**config.polish.to_dict(), "starts": 1})
+            ga=config.ga.replace(**quick), polish=config.polish.__class__(**{**config.polish.to_dict(), "starts": 1})
         )
     if args.no_polish:
         config = config.replace(polish=config.polish.__class__(**{**config.polish.to_dict(), "enabled": False}))
     if args.workers is not None:
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+        if args.workers > cores:
+            print(f"warning: --workers {args.workers} exceeds the {cores} cores here: using {cores}", file=sys.stderr)
+            args.workers = cores
         config = config.replace(scan=config.scan.__class__(**{**config.scan.to_dict(), "workers": args.workers}))
     return config
 
@@ -259,7 +271,7 @@ def _single(config, folder, resume: bool, progress: bool, spec=None) -> int:
     from ..io.results import design_rescue, write_results
     from ..model.design import TABLE_II
     from ..model.evaluator import BatchEvaluator, evaluate
-    from ..optim.protocol import run_protocol, weights_seed
+    from ..optim.protocol import fit_quality, run_protocol, weights_seed
 
     problem, weights = config.problem, config.problem.weights
     settings = config.to_dict() if spec is None else {**config.to_dict(), "actuator_spec": spec.to_dict()}
@@ -313,7 +325,8 @@ def _single(config, folder, resume: bool, progress: bool, spec=None) -> int:
             f"IPOPT: {polished.status}, J {polished.reference_J:.6g} -> {run.metrics['J']:.6g}, largest smooth "
             f"constraint {polished.max_constraint:.2e}, {'kept' if polished.accepted else 'GA design kept'}"
         )
-    extra = {"timing": {"total_seconds": elapsed}}
+    fit = fit_quality(run.metrics, problem)
+    extra = {"timing": {"total_seconds": elapsed}, "fit": fit.to_dict()}
 
     def write(staging):
         if spec is not None:
@@ -327,14 +340,17 @@ def _single(config, folder, resume: bool, progress: bool, spec=None) -> int:
         f"wall time {elapsed:.1f} s; wrote {len(paths)} files to {out}/ (results.json, table.md/.csv/.tex, "
         f"torque.png, urdf/{', actuator_check.json' if spec is not None else ''})"
     )
+    if fit.poor:
+        print(f"warning: {fit.message()} (exit status 1; results.json 'fit' says so)", file=sys.stderr)
     passed = spec is None or extra["actuator_check"]["passed"]
-    return 0 if run.feasible and passed else 1
+    return 0 if run.feasible and passed and not fit.poor else 1
 
 
 def _scan(config, folder, resume: bool, progress: bool) -> int:
     from ..io.results import design_rescue, write_results, write_scan_outputs
     from ..model.design import TABLE_II
     from ..model.evaluator import evaluate
+    from ..optim.protocol import fit_quality
     from ..optim.scan import combination_name, run_scan, summarize_scan, weight_grid
 
     grid = weight_grid(config.scan)
@@ -358,6 +374,7 @@ def _scan(config, folder, resume: bool, progress: bool) -> int:
     )
     summary = summarize_scan(result, config.problem, config.selection)
     compromise = summary.compromise
+    fit = fit_quality(compromise.metrics, config.problem)
     compare = {"torque-only": result.torque_only.design} if result.torque_only is not None else None
     extra = {
         "scan": {
@@ -378,6 +395,7 @@ def _scan(config, folder, resume: bool, progress: bool) -> int:
             "fingerprint": result.fingerprint,
         },
         "timing": {"total_seconds": time.perf_counter() - start, "computed_combinations": result.computed},
+        "fit": fit.to_dict(),
     }
     weight_range = f"[0, {max(s.max_inertia, s.max_mass):g}], step {s.step:g}"
 
@@ -419,11 +437,14 @@ def _scan(config, folder, resume: bool, progress: bool) -> int:
         f"wall time {elapsed:.1f} s; wrote {len(paths)} files to {out}/ and {len(result.entries)} combination files "
         f"to {out / 'scan'}/"
     )
-    return 0
+    if fit.poor:
+        print(f"warning: the compromise: {fit.message()} (exit status 1)", file=sys.stderr)
+    return 1 if fit.poor else 0
 
 
 def main(argv=None) -> int:
-    """Run the command line; returns the exit status (0 ok, 1 infeasible result, 2 bad input, 130 interrupted)."""
+    """Run the command line; returns the exit status (0 ok, 1 infeasible or poorly fitting result, 2 bad input,
+    130 interrupted)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     progress = not args.quiet and sys.stderr.isatty()

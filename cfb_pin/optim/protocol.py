@@ -7,7 +7,7 @@ the structure parameters fixed at the midpoints of their ranges.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
@@ -22,6 +22,9 @@ from .settings import GASettings, PolishSettings
 
 __all__ = [
     "TORQUE_ONLY_WEIGHTS",
+    "POOR_FIT_SHARE",
+    "FitQuality",
+    "fit_quality",
     "OptimizationRun",
     "weights_seed",
     "run_protocol",
@@ -30,6 +33,52 @@ __all__ = [
 
 #: Weights of the torque-only objective: J = J_T = E_T / max|tau_ref|, so minimizing J minimizes E_T.
 TORQUE_ONLY_WEIGHTS = Weights(1.0, 0.0, 0.0)
+
+
+#: A design fits its target poorly when E_T exceeds this share of max|tau_ref| over the workspace (the paper's
+#: selection keeps E_T < 2 N mm, about 5 % of its target's 38 N mm).
+POOR_FIT_SHARE = 0.05
+
+
+@dataclass(frozen=True)
+class FitQuality:
+    """How well a design's torque curve fits the target, relative to the target's size.
+
+    Attributes:
+        rmse: E_T, N mm.
+        max_abs_target: max|tau_ref| over the workspace samples, N mm.
+        relative_rmse: E_T / max|tau_ref| (dimensionless).
+        limit: The share above which the fit counts as poor (:data:`POOR_FIT_SHARE`).
+    """
+
+    rmse: float
+    max_abs_target: float
+    relative_rmse: float
+    limit: float = POOR_FIT_SHARE
+
+    @property
+    def poor(self) -> bool:
+        """E_T exceeds ``limit`` times max|tau_ref|."""
+        return not self.relative_rmse <= self.limit
+
+    def message(self) -> str:
+        """One line saying how good the fit is."""
+        verdict = "poorly: the target may be out of this mechanism's reach" if self.poor else "well"
+        return (
+            f"the design fits the target {verdict} (E_T = {self.rmse:.4g} N mm is {100 * self.relative_rmse:.3g} % of "
+            f"max|tau_ref| = {self.max_abs_target:.4g} N mm; limit {100 * self.limit:g} %)"
+        )
+
+    def to_dict(self) -> dict:
+        """JSON-ready, with ``poor`` and the message."""
+        return {**asdict(self), "poor": self.poor, "message": self.message()}
+
+
+def fit_quality(metrics: dict, problem: Problem) -> FitQuality:
+    """The relative fit quality E_T / max|tau_ref| of a design's metrics on ``problem``."""
+    scale = problem.target.max_abs_torque(problem.workspace)
+    rmse = float(metrics["E_T"])
+    return FitQuality(rmse=rmse, max_abs_target=scale, relative_rmse=rmse / scale)
 
 
 def weights_seed(base_seed: int, weights: Weights, tag: int = 0) -> int:

@@ -20,6 +20,7 @@ import os
 import signal
 import sys
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -336,7 +337,14 @@ def run_scan(
     records = {name: record for name, record in records.items() if record is not None}
     pending = [job for job in jobs if job.name not in records]
 
-    workers = min(scan_settings.workers or os.cpu_count() or 1, max(len(pending), 1))
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    if (scan_settings.workers or 0) > cores:
+        warnings.warn(
+            f"scan.workers = {scan_settings.workers} exceeds the {cores} cores here: using {cores}",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+    workers = min(scan_settings.workers or cores, cores, max(len(pending), 1))
     # The pool starts before the progress bar's monitor thread, so forked workers inherit no threads.
     pool = _pool(workers) if workers > 1 else None
     bar = None
