@@ -151,7 +151,7 @@ def test_a_damaged_scan_record_is_recomputed_on_resume(tmp_path):
     [
         (["--conditions", "EMPTY"], ("list of conditions is empty",)),
         (["--record-interval", "10"], ("--record-interval 10 s records 1 samples", "at least 20")),
-        (["--time-step", "0.1"], ("--time-step 0.1 s is too large", "at least 100 steps")),
+        (["--time-step", "0.1"], ("--time-step 0.1 s is too large", "at least 50 steps")),
         (["--time-step", "-1"], ("--time-step must be in (0, inf) s",)),
         (["--hold-time", "nan"], ("--hold-time must be a finite number",)),
     ],
