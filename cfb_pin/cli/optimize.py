@@ -21,7 +21,11 @@ __all__ = ["build_parser", "main"]
 #: GA checkpoint of a single run inside --out (every 100 generations; removed when the GA ends). Plain data
 #: (numpy arrays and JSON): nothing from a results folder is ever unpickled.
 CHECKPOINT_FILE = "ga_checkpoint.npz"
-DEFAULT_OUT = {"single": Path("results") / "optimize", "scan": Path("results") / "scan"}
+DEFAULT_OUT = {
+    "single": Path("results") / "optimize",
+    "scan": Path("results") / "scan",
+    "pareto": Path("results") / "pareto",
+}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -41,6 +45,20 @@ def build_parser() -> argparse.ArgumentParser:
         "and the independent torque-only design in parallel processes, select the compromise "
         "(E_T < 2 N mm, lowest mean of min-max normalised E_T, I_mean, M, d_G) and compare it "
         "with the torque-only designs (a few minutes on two cores)",
+    )
+    parser.add_argument(
+        "--pareto",
+        action="store_true",
+        help="the Pareto front of (E_T, I_mean, M): NSGA-II over the box, then IPOPT epsilon-constraint points along "
+        "the E_T-M and E_T-I_mean fronts, merged into pareto.json with figures ([pareto] in the TOML sets the "
+        "budget; a few minutes on two cores)",
+    )
+    parser.add_argument(
+        "--compare-scan",
+        type=Path,
+        metavar="DIR",
+        help="with --pareto: a weight scan's results folder whose designs are located against the front and whose "
+        "hypervolume is compared with the front's [default: results/scan beside --out, if there]",
     )
     parser.add_argument(
         "--weights",
@@ -135,7 +153,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--out",
         type=Path,
         metavar="DIR",
-        help=f"results folder [default: {DEFAULT_OUT['single']} or, with --scan, {DEFAULT_OUT['scan']}]",
+        help=f"results folder [default: {DEFAULT_OUT['single']}; with --scan {DEFAULT_OUT['scan']}; with --pareto "
+        f"{DEFAULT_OUT['pareto']}]",
     )
     parser.add_argument(
         "--quick",
@@ -164,9 +183,11 @@ def _configure(args):
     config = load_config(args.config) if args.config is not None else RunConfig()
     problem = config.problem
     if args.weights is not None:
-        if args.scan:
+        if args.scan or args.pareto:
             raise ConfigError(
-                "--weights is for a single run; --scan sets the weights itself", key="weights", value=args.weights
+                "--weights is for a single run; --scan and --pareto set the weights themselves",
+                key="weights",
+                value=args.weights,
             )
         problem = problem.replace(weights=parse_weights(args.weights))
     problem = apply_problem_options(
@@ -204,6 +225,7 @@ def _configure(args):
             print(f"warning: --workers {args.workers} exceeds the {cores} cores here: using {cores}", file=sys.stderr)
             args.workers = cores
         config = config.replace(scan=config.scan.__class__(**{**config.scan.to_dict(), "workers": args.workers}))
+        config = config.replace(pareto=config.pareto.replace(workers=args.workers))
     return config
 
 
@@ -449,11 +471,19 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     progress = not args.quiet and sys.stderr.isatty()
     try:
+        from ._pareto import check_pareto_options
+
+        check_pareto_options(args)
         config, spec = _configure(args), None
         if args.actuator_spec is not None:
             config, spec = _apply_spec(args, config)
-        out = args.out if args.out is not None else DEFAULT_OUT["scan" if args.scan else "single"]
-        kind = "scan" if args.scan else "single"
+        kind = "pareto" if args.pareto else "scan" if args.scan else "single"
+        out = args.out if args.out is not None else DEFAULT_OUT[kind]
+        if args.pareto:
+            from ._pareto import run_pareto_command
+
+            with OutputFolder(out, "python -m cfb_pin.optimize --pareto") as folder:  # one writer at a time
+                return run_pareto_command(config, folder.path, args.resume, args.compare_scan, args.quick, progress)
         with OutputFolder(out, "python -m cfb_pin.optimize" + (" --scan" if args.scan else "")) as folder:
             from ..io.results import check_folder_kind
 

@@ -27,6 +27,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="validation.json of the folder's design (default: RESULTS/validation/validation.json)",
     )
+    parser.add_argument(
+        "--pareto",
+        default=None,
+        help="folder of optimize --pareto whose front figures join the report (default: RESULTS/../pareto if it "
+        "holds a pareto.json); RESULTS may itself be a Pareto folder",
+    )
     parser.add_argument("--out", default=None, help="output folder (default: RESULTS/figures)")
     return parser
 
@@ -35,7 +41,7 @@ def main(argv=None) -> int:
     """Entry point; returns the exit code (0 success, 2 bad input)."""
     args = build_parser().parse_args(argv)
     try:
-        report = build_report(args.results, args.out, args.validation)
+        report = build_report(args.results, args.out, args.validation, args.pareto)
     except CfbPinError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

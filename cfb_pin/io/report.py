@@ -174,7 +174,18 @@ class Report:
     notes: tuple = ()
 
 
-def build_report(results_folder, out=None, validation=None) -> Report:
+def _pareto_figures(folder: Path, out: Path, files: list, data: dict) -> None:
+    """The Pareto front's figures of ``folder/pareto.json`` (``optimize --pareto``), drawn into ``out``."""
+    from .pareto_file import load_pareto, write_pareto_figures
+
+    document = load_pareto(folder)
+    files.extend(write_pareto_figures(out, document, Problem.from_dict(document["problem"])))
+    data["pareto_fronts"] = {
+        key: [p["metrics"][key] for p in document["points"]] for key in ("E_T", "I_mean", "M", "d_G", "J")
+    }
+
+
+def build_report(results_folder, out=None, validation=None, pareto=None) -> Report:
     """Write every figure and the Table II reproduction for a results folder.
 
     Args:
@@ -183,7 +194,17 @@ def build_report(results_folder, out=None, validation=None) -> Report:
         validation: Path of a validation.json for the folder's design (default
             ``results_folder/validation/validation.json`` if it exists). Without it the multibody
             figures (responses, fidelity) are skipped with a note.
+        pareto: A folder of ``python -m cfb_pin.optimize --pareto`` whose front figures join the report
+            (default: ``pareto/`` beside the results folder, if it holds a pareto.json). A Pareto folder given
+            as ``results_folder`` gives its front figures alone.
     """
+    folder = Path(results_folder)
+    if not (folder / "results.json").is_file() and (folder / "pareto.json").is_file():
+        out = Path(out) if out is not None else folder / "figures"
+        files, data = [], {}
+        _pareto_figures(folder, out, files, data)
+        files.append(write_json_atomic(out / "report.json", {"data": data, "notes": [], "results": str(folder)}))
+        return Report(tuple(files), data, ())
     results = load_results(results_folder)
     out = Path(out) if out is not None else results.folder / "figures"
     validation_path = Path(validation) if validation is not None else results.folder / "validation" / "validation.json"
@@ -300,5 +321,10 @@ def _draw(results: ResultsFolder, validation_doc, validation_path: Path, out: Pa
             )
         else:
             notes.append("torque_fidelity: needs a scan (torque-only design) and the validation sweep")
+    pareto = Path(pareto) if pareto is not None else results.folder.parent / "pareto"
+    if (pareto / "pareto.json").is_file():
+        _pareto_figures(pareto, out, files, data)
+    else:
+        notes.append(f"pareto_fronts, pareto_parameters, pareto_torques: no pareto.json in {pareto}")
     files.append(write_json_atomic(out / "report.json", {"data": data, "notes": notes, "results": str(results.folder)}))
     return files, data, notes

@@ -29,6 +29,7 @@ from ..model.target import (
     Workspace,
     target_from_table,
 )
+from .pareto import ParetoSettings
 from .settings import GASettings, PolishSettings, ScanSettings, SelectionSettings
 
 if sys.version_info >= (3, 11):
@@ -65,6 +66,7 @@ TABLES: dict[str, tuple[str, ...]] = {
     "polish": tuple(PolishSettings.__dataclass_fields__),
     "scan": tuple(ScanSettings.__dataclass_fields__),
     "selection": tuple(SelectionSettings.__dataclass_fields__),
+    "pareto": tuple(ParetoSettings.__dataclass_fields__),
 }
 _TOP_LEVEL = ("seed",)
 
@@ -79,6 +81,7 @@ class RunConfig:
         polish: IPOPT settings.
         scan: Weight-scan settings.
         selection: Selection-rule settings.
+        pareto: Pareto-front settings (``optimize --pareto``).
         seed: Base seed (non-negative integer).
     """
 
@@ -87,6 +90,7 @@ class RunConfig:
     polish: PolishSettings = field(default_factory=PolishSettings)
     scan: ScanSettings = field(default_factory=ScanSettings)
     selection: SelectionSettings = field(default_factory=SelectionSettings)
+    pareto: ParetoSettings = field(default_factory=ParetoSettings)
     seed: int = 0
 
     def __post_init__(self):
@@ -105,6 +109,7 @@ class RunConfig:
             "polish": self.polish.to_dict(),
             "scan": self.scan.to_dict(),
             "selection": self.selection.to_dict(),
+            "pareto": self.pareto.to_dict(),
             "seed": self.seed,
         }
 
@@ -354,8 +359,15 @@ def config_from_dict(data: Mapping, base: RunConfig | None = None, root=None) ->
     polish = _build("polish", PolishSettings, {**base.polish.to_dict(), **_table(data, "polish")})
     scan = _build("scan", ScanSettings, {**base.scan.to_dict(), **_table(data, "scan")})
     selection = _build("selection", SelectionSettings, {**base.selection.to_dict(), **_table(data, "selection")})
+    pareto = _build("pareto", ParetoSettings, {**base.pareto.to_dict(), **_table(data, "pareto")})
     return RunConfig(
-        problem=problem, ga=ga, polish=polish, scan=scan, selection=selection, seed=data.get("seed", base.seed)
+        problem=problem,
+        ga=ga,
+        polish=polish,
+        scan=scan,
+        selection=selection,
+        pareto=pareto,
+        seed=data.get("seed", base.seed),
     )
 
 

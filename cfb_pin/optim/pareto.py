@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -47,7 +46,6 @@ __all__ = [
     "ParetoInterrupted",
     "pareto_fingerprint",
     "run_pareto",
-    "coverage",
 ]
 
 STAGES_FOLDER = "stages"
@@ -137,6 +135,15 @@ class ParetoSettings:
     def to_dict(self) -> dict:
         """JSON-ready settings."""
         return json_ready(asdict(self))
+
+    def replace(self, **changes) -> ParetoSettings:
+        """A copy with some settings changed (validated again)."""
+        return ParetoSettings(**{**asdict(self), **changes})
+
+    @classmethod
+    def quick(cls) -> ParetoSettings:
+        """A small budget for a first look (population 60, 60 generations, 12 points per front, no sweep)."""
+        return cls(population=60, generations=60, epsilon_points=12, sweeps=0)
 
 
 @dataclass(frozen=True)
@@ -398,14 +405,3 @@ def run_pareto(
         computed=computed,
         seconds=time.perf_counter() - start,
     )
-
-
-def coverage(points) -> dict:
-    """E_T range of a front and its largest gap in decades (sorted log10 E_T differences)."""
-    E = np.sort(np.array([p["metrics"]["E_T"] for p in points]))
-    gaps = np.diff(np.log10(E))
-    return {
-        "E_T_min": float(E[0]),
-        "E_T_max": float(E[-1]),
-        "largest_gap_decades": float(gaps.max()) if gaps.size else math.inf,
-    }

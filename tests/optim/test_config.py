@@ -18,6 +18,7 @@ def test_example_is_the_paper_run():
     assert config == RunConfig()
     assert config.ga.population == 260 and config.ga.generations == 3500
     assert config.problem.weights.as_tuple() == (0.9, 0.0, 0.1)
+    assert config.pareto.fronts == ("M", "I_mean") and config.pareto.weighted == ((0.9, 0.0, 0.1),)
 
 
 def test_partial_config_keeps_defaults(tmp_path):
@@ -70,6 +71,9 @@ def test_stiffness_range_target():
         ({"selection": {"max_torque_rmse": -2}}, "selection.max_torque_rmse", "(0, inf) N mm"),
         ({"seed": -3}, "seed", "non-negative"),
         ({"ga": 5}, "ga", "table"),
+        ({"pareto": {"population": 3}}, "pareto.population", ">= 8"),
+        ({"pareto": {"fronts": ["J"]}}, "pareto.fronts", "distinct"),
+        ({"pareto": {"budget": 1}}, "pareto.budget", "accepts"),
     ],
 )
 def test_errors_name_the_key(data, key, words):

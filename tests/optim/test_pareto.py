@@ -11,7 +11,8 @@ from cfb_pin.model.evaluator import evaluate
 from cfb_pin.model.problem import PAPER_WEIGHTS
 from cfb_pin.optim.front import dominates
 from cfb_pin.optim.ga import GASettings
-from cfb_pin.optim.pareto import ParetoInterrupted, ParetoSettings, coverage, run_pareto
+from cfb_pin.optim.pareto import ParetoInterrupted, ParetoSettings, run_pareto
+from cfb_pin.optim.pareto_quality import coverage
 from cfb_pin.optim.polish import PolishSettings
 from cfb_pin.optim.protocol import run_protocol, torque_only_problem
 

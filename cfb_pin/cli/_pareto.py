@@ -1,0 +1,123 @@
+"""``python -m cfb_pin.optimize --pareto``: run the front, summarize it against a scan, write the folder, report."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from ..errors import ConfigError
+
+__all__ = ["run_pareto_command"]
+
+
+def _scan_folder(out: Path, compare_scan: Path | None) -> Path | None:
+    if compare_scan is not None:
+        return compare_scan
+    beside = out.parent / "scan"
+    return beside if (beside / "results.json").is_file() else None
+
+
+def _print_summary(result, summary: dict, seconds: float) -> None:
+    stages = {}
+    for point in result.points:
+        stages[point["stage"]] = stages.get(point["stage"], 0) + 1
+    span = summary["coverage"]
+    print(
+        f"front: {len(result.points)} points ({', '.join(f'{n} {s}' for s, n in stages.items())}); E_T "
+        f"{span['E_T_min']:.4g} to {span['E_T_max']:.4g} N mm, largest gap {span['largest_gap_decades']:.3f} decades"
+    )
+    best = summary["best_J"]
+    print(f"lowest J at the paper's weights (0.9, 0, 0.1): {best['J']:.6f} ({best['name']})")
+    selection = summary["selection"]
+    if selection.get("index") is not None:
+        p = result.points[selection["index"]]["metrics"]
+        print(
+            f"paper's selection rule on the front: {selection['name']} (E_T {p['E_T']:.4g} N mm, "
+            f"I_mean {p['I_mean']:.0f} g mm^2, M {p['M']:.2f} g)"
+        )
+    for metric, knee in summary["knees"].items():
+        print(f"knee of the E_T-{metric} front: E_T {knee['E_T']:.4g} N mm, {metric} {knee[metric]:.4g}")
+    for where in summary["references"]:
+        fronts = ", ".join(
+            f"{m} excess {v['excess_' + m]:.4g}" for m, v in where["fronts"].items() if v[f"excess_{m}"] is not None
+        )
+        print(f"{where['name']}: dominated by {where['front']['dominated_by']} front points; {fronts} at equal E_T")
+    if "hypervolume" in summary:
+        hv = summary["hypervolume"]
+        print(
+            f"hypervolume ({hv['space']}): front {hv['values']['front']:.4f}, scan ({hv['scan_designs']} designs) "
+            f"{hv['values']['scan']:.4f}, ratio {hv['ratio']:.3f}"
+        )
+    nsga = result.nsga
+    print(
+        f"NSGA-II: {nsga.generations} generations, {nsga.evaluations} evaluations ({nsga.seconds:.1f} s); wall "
+        f"time {seconds:.1f} s, {result.computed} IPOPT tasks computed now"
+    )
+
+
+def run_pareto_command(config, out: Path, resume: bool, compare_scan: Path | None, quick: bool, progress: bool) -> int:
+    """Run ``--pareto`` with the run configuration; returns the exit status (0: a front was written)."""
+    from ..io.pareto_file import load_scan_designs, write_pareto
+    from ..model.design import TABLE_II
+    from ..optim.pareto import ParetoSettings, run_pareto
+    from ..optim.pareto_quality import summarize_front
+
+    settings = ParetoSettings.quick().replace(workers=config.pareto.workers) if quick else config.pareto
+    problem = config.problem
+    folder = _scan_folder(out, compare_scan)
+    scan = load_scan_designs(folder) if folder is not None else None
+    print(
+        f"cfb_pin.optimize --pareto: objectives {', '.join(settings.objectives)}; NSGA-II {settings.population} x "
+        f"{settings.generations} generations, seed {config.seed}; {settings.epsilon_points} epsilon points per "
+        f"front ({', '.join('E_T-' + f for f in settings.fronts)}), {settings.sweeps} warm-start sweep(s); target "
+        f"{problem.target.describe()}" + (f"; comparing with the scan in {folder}" if folder is not None else "")
+    )
+    start = time.perf_counter()
+    result = run_pareto(
+        problem,
+        out,
+        settings=settings,
+        polish_settings=config.polish,
+        seed=config.seed,
+        resume=resume,
+        progress=progress,
+    )
+    references = [{"name": "Table II", "design": TABLE_II.to_dict()}]
+    summary = summarize_front(
+        result.points,
+        problem,
+        settings.objectives,
+        references=references,
+        scan=None if scan is None else scan["designs"],
+        selection=config.selection,
+        hv_reference=settings.hv_reference,
+    )
+    extra = {"timing": {"total_seconds": time.perf_counter() - start, "nsga_seconds": result.nsga.seconds}}
+    if scan is not None:
+        stored = dict(scan["problem"] or {})
+        stored.pop("weights", None)
+        mine = problem.to_dict()
+        mine.pop("weights")
+        extra["compare_scan"] = {"folder": str(folder), "designs": len(scan["designs"]), "same_problem": stored == mine}
+        if stored != mine:
+            print(f"note: the scan in {folder} was run on another problem; its designs are re-evaluated on this one")
+    settings_record = {
+        "pareto": settings.to_dict(),
+        "polish": config.polish.to_dict(),
+        "seed": config.seed,
+        "selection": config.selection.to_dict(),
+    }
+    paths = write_pareto(out, result, problem, summary, settings=settings_record, extra=extra)
+    _print_summary(result, summary, time.perf_counter() - start)
+    print(f"wrote {len(paths)} files to {out}/ (pareto.json, front.csv/.md, pareto_*.png/.pdf)")
+    if result.failures:
+        print(f"warning: {len(result.failures)} IPOPT tasks raised: " + "; ".join(f["name"] for f in result.failures))
+    return 0
+
+
+def check_pareto_options(args) -> None:
+    """Options that do not go together with (or only with) --pareto."""
+    if args.pareto and args.scan:
+        raise ConfigError("--pareto and --scan are separate runs; give one", key="pareto", value=True)
+    if args.compare_scan is not None and not args.pareto:
+        raise ConfigError("--compare-scan goes with --pareto", key="compare-scan", value=str(args.compare_scan))
