@@ -83,6 +83,9 @@ def run_pareto_command(config, out: Path, resume: bool, compare_scan: Path | Non
         progress=progress,
     )
     references = [{"name": "Table II", "design": TABLE_II.to_dict()}]
+    if scan is not None and scan["compromise"]:
+        chosen = next(d for d in scan["designs"] if d["name"] == scan["compromise"])
+        references.append({"name": f"scan compromise {chosen['name']}", "design": chosen["design"]})
     summary = summarize_front(
         result.points,
         problem,

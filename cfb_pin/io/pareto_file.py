@@ -53,7 +53,8 @@ def load_scan_designs(folder) -> dict:
     """The designs of a weight scan's results folder (``optimize --scan``): its combinations and torque-only design.
 
     Returns:
-        ``{"folder", "problem" (its problem dict), "designs": [{"name", "design"}]}``.
+        ``{"folder", "problem" (its problem dict), "designs": [{"name", "design"}], "compromise"}`` (the name
+        of the combination its selection rule chose, or None).
 
     Raises:
         ConfigError: No results.json there, or not a scan's.
@@ -69,7 +70,12 @@ def load_scan_designs(folder) -> dict:
     designs = [{"name": entry["name"], "design": entry["design"]} for entry in scan["entries"]]
     if scan.get("torque_only"):
         designs.append({"name": "torque_only", "design": scan["torque_only"]["design"]})
-    return {"folder": str(folder), "problem": document.get("problem"), "designs": designs}
+    return {
+        "folder": str(folder),
+        "problem": document.get("problem"),
+        "designs": designs,
+        "compromise": scan.get("compromise"),
+    }
 
 
 def front_rows(points) -> list[dict]:

@@ -63,7 +63,7 @@ def kkt_residual(kkt, z, p, lam_g, lam_x, ubg) -> dict:
 
     Returns:
         ``stationarity`` (inf-norm of grad f + J^T lam_g + lam_x), ``primal`` (largest violation of a row
-        or of the box), ``complementarity`` (largest |lam * slack| over rows and bounds), ``dual_sign``
+        or of the box), ``complementarity`` (largest abs(lam * slack) over rows and bounds), ``dual_sign``
         (largest multiplier of the wrong sign) and ``residual``, the largest of the four (dimensionless).
     """
     stationarity, rows = (np.asarray(v, dtype=float).ravel() for v in kkt(z, p, lam_g, lam_x))

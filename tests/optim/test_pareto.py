@@ -115,3 +115,35 @@ def test_settings_are_checked():
         with pytest.raises(ConfigError):
             ParetoSettings(**bad)
     assert ParetoSettings(objectives=["E_T", "I_mean", "M", "d_G"], fronts=["d_G"]).fronts == ("d_G",)
+
+
+def test_d_G_as_a_fourth_objective_uses_nsga3_and_a_d_G_front(small_problem, tmp_path):
+    settings = ParetoSettings(
+        population=16,
+        generations=5,
+        objectives=("E_T", "I_mean", "M", "d_G"),
+        fronts=("d_G",),
+        epsilon_points=3,
+        sweeps=0,
+        workers=1,
+    )
+    result = run_pareto(small_problem, tmp_path, settings=settings, seed=0)
+    assert result.nsga.algorithm == "NSGA3"
+    F = [_objectives(p, settings.objectives) for p in result.points]
+    assert not any(dominates(a, b) for a in F for b in F)
+    assert any(p["stage"] == "epsilon" and p["front"] == "d_G" for p in result.points)
+
+
+@pytest.mark.slow
+def test_default_problem_front_holds_the_issue_properties(tmp_path):
+    """The 200-sample paper problem on a reduced budget: coverage, gaps, J and KKT (CI's slow run)."""
+    from cfb_pin.model.problem import Problem
+
+    problem = Problem()
+    settings = ParetoSettings(population=100, generations=100, epsilon_points=20, sweeps=1)
+    result = run_pareto(problem, tmp_path, settings=settings, seed=0)
+    span = coverage(result.points)
+    assert span["E_T_min"] <= 0.0966 * 1.01 and span["E_T_max"] >= result.records["anchor_M"]["values"]["E_T"] * 0.999
+    assert span["largest_gap_decades"] <= 0.15
+    assert min(p["metrics"]["J"] for p in result.points) <= 0.046088 + 1e-6  # the scan's compromise (README)
+    assert all(p["ipopt"]["kkt_residual"] < 1e-6 for p in result.points if p["stage"] == "epsilon")
