@@ -77,9 +77,13 @@ def main() -> None:
     )
     best = summary["best_J"]
     print(f"  lowest J(0.9, 0, 0.1) on the front: {best['J']:.6f}")
-    for where in summary["references"]:
-        m, i = where["fronts"]["M"]["excess_M"], where["fronts"]["I_mean"]["excess_I_mean"]
-        print(f"  {where['name']}: E_T {where['E_T']:.4g} N mm, {m:.3g} g and {i:.4g} g mm^2 above the fronts")
+    for where in summary["references"] + summary.get("scan", []):
+        m, i = where.get("excess_M"), where.get("excess_I_mean")
+        if m is not None and i is not None:
+            print(
+                f"  {where['name']}: E_T {where['E_T']:.4g} N mm, M {where['M']:.2f} g ({m:+.3g} g against the "
+                f"front), I_mean {where['I_mean']:.0f} g mm^2 ({i:+.4g}), dominated: {where['dominated']}"
+            )
     dominated = sum(w["front"]["dominated"] for w in summary.get("scan", []))
     print(f"  scan designs dominated by the front: {dominated} of {len(summary.get('scan', []))}")
     print("\n" + stdout)

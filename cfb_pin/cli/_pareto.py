@@ -38,10 +38,16 @@ def _print_summary(result, summary: dict, seconds: float) -> None:
     for metric, knee in summary["knees"].items():
         print(f"knee of the E_T-{metric} front: E_T {knee['E_T']:.4g} N mm, {metric} {knee[metric]:.4g}")
     for where in summary["references"]:
-        fronts = ", ".join(
-            f"{m} excess {v['excess_' + m]:.4g}" for m, v in where["fronts"].items() if v[f"excess_{m}"] is not None
+        excess = ", ".join(
+            f"{name[len('excess_') :]} {value:+.4g}"
+            for name, value in where.items()
+            if name.startswith("excess_") and value is not None
         )
-        print(f"{where['name']}: dominated by {where['front']['dominated_by']} front points; {fronts} at equal E_T")
+        state = f"dominated by {where['dominated_by']} front points" if where["dominated"] else "not dominated"
+        print(f"{where['name']}: E_T {where['E_T']:.4g} N mm, {state}; above the front at its E_T: {excess}")
+    if "scan" in summary:
+        beaten = sum(w["dominated"] for w in summary["scan"])
+        print(f"scan designs: {beaten} of {len(summary['scan'])} dominated by the front")
     if "hypervolume" in summary:
         hv = summary["hypervolume"]
         print(

@@ -122,15 +122,24 @@ def locate(point, front, objectives) -> dict:
 
     Returns:
         ``dominated`` (some front point dominates it), ``dominated_by`` (how many), and for every objective
-        after the first, ``excess_<name>``: its value minus the best front value among points at least as good
-        in the first objective (E_T), in the objective's units (None when no front point is that good).
+        after the first, ``excess_<name>``: its value minus the front's at the same E_T, in the objective's
+        units. The front's value is interpolated linearly in log10(E_T) between the neighbouring points of
+        the 2-D front (E_T, name) (the points no other beats in both), and held at its ends beyond the
+        lightest point; it is None for a design more accurate than the front's best E_T (by more than a
+        relative 1e-4). About 0 for a design on the front, positive for one the front improves on.
     """
     point, front = np.asarray(point, dtype=float), np.atleast_2d(np.asarray(front, dtype=float))
     count = int(sum(dominates(f, point) for f in front))
-    as_good = front[front[:, 0] <= point[0]]
-    excess = {
-        f"excess_{name}": (float(point[k] - as_good[:, k].min()) if len(as_good) else None)
-        for k, name in enumerate(objectives)
-        if k > 0
-    }
+    excess = {}
+    for k, name in enumerate(objectives):
+        if k == 0:
+            continue
+        two = front[:, [0, k]]
+        two = two[nondominated(two)]
+        two = two[np.argsort(two[:, 0])]
+        if point[0] < two[0, 0] * (1 - 1e-4):
+            excess[f"excess_{name}"] = None
+            continue
+        at = np.interp(np.log10(max(point[0], two[0, 0])), np.log10(two[:, 0]), two[:, 1])
+        excess[f"excess_{name}"] = float(point[k] - at)
     return {"dominated": count > 0, "dominated_by": count, **excess}

@@ -73,16 +73,11 @@ def _knees(points, objectives) -> dict:
 
 def _where(record, F, objectives) -> dict:
     value = [record["metrics"][n] for n in objectives]
-    fronts = {}
-    for k, name in enumerate(objectives[1:], start=1):
-        two = F[:, [0, k]]
-        fronts[name] = locate([value[0], value[k]], two[nondominated(two)], ("E_T", name))
     return {
         "name": record["name"],
         "feasible": record["metrics"]["feasible"],
         **{n: record["metrics"][n] for n in ("E_T", "I_mean", "M", "d_G", "J")},
-        "front": locate(value, F, objectives),
-        "fronts": fronts,
+        **locate(value, F, objectives),
     }
 
 

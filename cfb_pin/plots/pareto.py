@@ -67,12 +67,12 @@ def plot_pareto_fronts(points, *, metrics=("M", "I_mean"), scan=None, references
                 label="weight scan",
                 zorder=4,
             )
-        for record in references or ():
+        for record, (marker, size) in zip(references or (), [("*", 120), ("D", 40), ("^", 50), ("v", 50)] * 4):
             ax.scatter(
                 _value(record, "E_T"),
                 _value(record, metric),
-                marker="*",
-                s=120,
+                marker=marker,
+                s=size,
                 color="k",
                 zorder=5,
                 label=record["name"],

@@ -92,10 +92,14 @@ def test_hypervolume_in_the_shared_normalised_space():
         hypervolumes({"a": front}, ("E_T", "I_mean", "M"), reference=1.0)
 
 
-def test_locate_counts_dominating_points_and_measures_the_excess():
-    front = np.array([[0.1, 60.0], [0.3, 40.0], [20.0, 26.0]])
+def test_locate_counts_dominating_points_and_interpolates_the_excess():
+    front = np.array([[0.1, 60.0], [0.3, 40.0], [20.0, 26.0], [0.2, 70.0]])  # the last is dominated
     where = locate([0.5, 45.0], front, ("E_T", "M"))
-    assert where == {"dominated": True, "dominated_by": 1, "excess_M": pytest.approx(5.0)}
+    t = (np.log(0.5) - np.log(0.3)) / (np.log(20.0) - np.log(0.3))
+    assert where["dominated"] and where["dominated_by"] == 1
+    assert where["excess_M"] == pytest.approx(45.0 - (40.0 + t * (26.0 - 40.0)))
+    assert locate([0.3, 40.0], front, ("E_T", "M"))["excess_M"] == pytest.approx(0.0, abs=1e-12)
+    assert locate([30.0, 20.0], front, ("E_T", "M"))["excess_M"] == pytest.approx(-6.0)
     assert locate([0.05, 45.0], front, ("E_T", "M")) == {"dominated": False, "dominated_by": 0, "excess_M": None}
 
 
