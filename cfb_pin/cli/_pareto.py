@@ -87,6 +87,7 @@ def run_pareto_command(config, out: Path, resume: bool, compare_scan: Path | Non
         seed=config.seed,
         resume=resume,
         progress=progress,
+        executor=getattr(config, "executor", None),
     )
     references = [{"name": "Table II", "design": TABLE_II.to_dict()}]
     if scan is not None and scan["compromise"]:

@@ -345,6 +345,7 @@ def run_pareto(
     seed: int = 0,
     resume: bool = False,
     progress: bool = False,
+    executor: ExecutorSettings | None = None,
 ) -> ParetoResult:
     """Compute the front: NSGA-II, anchors, epsilon-constraint rounds, weighted points, merge.
 
@@ -356,6 +357,8 @@ def run_pareto(
         seed: Seed of NSGA-II.
         resume: Continue a run already in ``folder`` (same fingerprint required).
         progress: Progress bars.
+        executor: Where the IPOPT tasks run (:func:`cfb_pin.executor.run_tasks`; default: a local pool of
+            ``settings.workers`` processes). No number depends on it.
 
     Raises:
         ConfigError: The folder holds another run (or a run and ``resume`` is False), or no anchor converged.
@@ -369,7 +372,7 @@ def run_pareto(
     folder = Path(folder)
     fingerprint = pareto_fingerprint(problem, settings, polish, seed)
     store = _Store(folder / STAGES_FOLDER, fingerprint, resume)
-    executor = ExecutorSettings(workers=settings.workers)
+    executor = ExecutorSettings(workers=settings.workers) if executor is None else executor
     try:
         stored = store.load("nsga")
         if stored is not None:
