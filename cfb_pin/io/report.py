@@ -321,10 +321,10 @@ def _draw(results: ResultsFolder, validation_doc, validation_path: Path, out: Pa
             )
         else:
             notes.append("torque_fidelity: needs a scan (torque-only design) and the validation sweep")
-    pareto = Path(pareto) if pareto is not None else results.folder.parent / "pareto"
-    if (pareto / "pareto.json").is_file():
-        _pareto_figures(pareto, out, files, data)
-    else:
-        notes.append(f"pareto_fronts, pareto_parameters, pareto_torques: no pareto.json in {pareto}")
+    pareto_folder = Path(pareto) if pareto is not None else results.folder.parent / "pareto"
+    if (pareto_folder / "pareto.json").is_file():
+        _pareto_figures(pareto_folder, out, files, data)
+    elif pareto is not None:  # asked for, not found (no Pareto run beside the folder is not worth a note)
+        notes.append(f"pareto_fronts, pareto_parameters, pareto_torques: no pareto.json in {pareto_folder}")
     files.append(write_json_atomic(out / "report.json", {"data": data, "notes": notes, "results": str(results.folder)}))
     return files, data, notes
