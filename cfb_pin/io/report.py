@@ -201,10 +201,17 @@ def build_report(results_folder, out=None, validation=None, pareto=None) -> Repo
     folder = Path(results_folder)
     if not (folder / "results.json").is_file() and (folder / "pareto.json").is_file():
         out = Path(out) if out is not None else folder / "figures"
-        files, data = [], {}
-        _pareto_figures(folder, out, files, data)
-        files.append(write_json_atomic(out / "report.json", {"data": data, "notes": [], "results": str(folder)}))
-        return Report(tuple(files), data, ())
+        data = {}
+
+        def front_only(stage: Path) -> list[Path]:
+            files = []
+            _pareto_figures(folder, stage, files, data)
+            return files + [
+                write_json_atomic(stage / "report.json", {"data": data, "notes": [], "results": str(folder)})
+            ]
+
+        with OutputFolder(out, "python -m cfb_pin.report") as target:
+            return Report(tuple(target.publish(front_only)), data, ())
     results = load_results(results_folder)
     out = Path(out) if out is not None else results.folder / "figures"
     validation_path = Path(validation) if validation is not None else results.folder / "validation" / "validation.json"
@@ -212,7 +219,7 @@ def build_report(results_folder, out=None, validation=None, pareto=None) -> Repo
     drawn = {}
 
     def write(stage: Path) -> list[Path]:
-        drawn["files"], drawn["data"], drawn["notes"] = _draw(results, validation_doc, validation_path, stage)
+        drawn["files"], drawn["data"], drawn["notes"] = _draw(results, validation_doc, validation_path, stage, pareto)
         return drawn["files"]
 
     with OutputFolder(out, "python -m cfb_pin.report") as folder:
@@ -220,7 +227,7 @@ def build_report(results_folder, out=None, validation=None, pareto=None) -> Repo
     return Report(tuple(files), drawn["data"], tuple(drawn["notes"]))
 
 
-def _draw(results: ResultsFolder, validation_doc, validation_path: Path, out: Path):
+def _draw(results: ResultsFolder, validation_doc, validation_path: Path, out: Path, pareto=None):
     """Write every figure and table into ``out``; return (files, data, notes)."""
     design, problem = results.design, results.problem
     evaluation = evaluate(design, problem)
