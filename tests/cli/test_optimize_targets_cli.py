@@ -65,7 +65,7 @@ def test_target_file_sets_the_workspace(tmp_path, capsys):
     assert f"11 torque samples from {csv} (lines 2-12), PCHIP" in capsys.readouterr().out
     # validate's quasi-static sweep compares the multibody torque with this results file's own target
     conditions = tmp_path / "conditions.json"
-    conditions.write_text('[{"name": "hold", "u1": 0.1, "u2": 0.0, "duration": 0.01}]')
+    conditions.write_text('[{"name": "hold", "u1": 0.1, "u2": 0.0, "duration": 0.05}]')  # >= 50 steps of 5e-4 s
     argv = [
         str(out / "results.json"),
         "--out",
