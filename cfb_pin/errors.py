@@ -13,6 +13,7 @@ __all__ = [
     "OptionalDependencyError",
     "FolderError",
     "FolderLockedError",
+    "BatchError",
 ]
 
 
@@ -142,3 +143,24 @@ class FolderLockedError(FolderError):
             folder=folder,
         )
         self.owner = dict(owner)
+
+
+class BatchError(CfbPinError, RuntimeError):
+    """Some tasks of a batch (scan, catalogue, ...) raised; the others finished and were kept.
+
+    Attributes:
+        batch: Name of the batch (``scan``, ``catalogue``).
+        failures: ``(task name, failure)`` pairs; each failure has ``error`` and ``details`` (the traceback).
+        total: Number of tasks in the batch.
+        folder: Where the finished tasks were kept, if anywhere.
+    """
+
+    def __init__(self, batch: str, failures, total: int, folder=None):
+        shown = "; ".join(f"{name}: {failure.error}" for name, failure in list(failures)[:3])
+        more = f" (and {len(failures) - 3} more)" if len(failures) > 3 else ""
+        kept = f"; the finished ones are kept in {folder}, run again with --resume to retry" if folder else ""
+        super().__init__(f"{len(failures)} of {total} {batch} tasks failed: {shown}{more}{kept}")
+        self.batch = batch
+        self.failures = tuple(failures)
+        self.total = total
+        self.folder = folder

@@ -56,3 +56,36 @@ def strip_timings(value):
     if isinstance(value, list):
         return [strip_timings(v) for v in value]
     return value
+
+
+@pytest.fixture(scope="session")
+def dask_cluster():
+    """A Dask LocalCluster of 2 worker processes shared by the session's tests: (settings, client).
+
+    Tests pass ``settings`` to the executor (every call reuses this cluster) or ``client.scheduler.address``
+    to a command line's ``--scheduler``.
+    """
+    pytest.importorskip("distributed")
+    from cfb_pin.executor import ExecutorSettings, executor_session
+
+    settings = ExecutorSettings(cluster="local:2")
+    with executor_session(settings) as client:
+        yield settings, client
+
+
+def kill_busy_worker(client, timeout: float = 120.0) -> list:
+    """SIGKILL the process of a Dask worker that is running a task; returns the task keys it held."""
+    import os
+    import signal
+    import time
+
+    pids = client.run(os.getpid)
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        busy = {worker: list(keys) for worker, keys in client.processing().items() if keys}
+        if busy:
+            worker, keys = next(iter(busy.items()))
+            os.kill(pids[worker], signal.SIGKILL)
+            return keys
+        time.sleep(0.02)
+    raise AssertionError("no worker picked up a task in time")

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from ..errors import CfbPinError, ConfigError
 from ..io.folder import OutputFolder
+from .executor_options import add_executor_options, executor_from_args
 
 __all__ = ["build_parser", "main"]
 
@@ -149,11 +150,9 @@ def build_parser() -> argparse.ArgumentParser:
         "must match); for a single run, reuse a finished results.json with the same settings "
         "or continue the GA from its checkpoint (saved every 100 generations)",
     )
-    parser.add_argument(
-        "--workers", type=int, metavar="N", help="parallel processes of the scan [default: one per core]"
-    )
     parser.add_argument("--no-polish", action="store_true", help="skip IPOPT (GA only)")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    add_executor_options(parser)
     return parser
 
 
@@ -198,13 +197,7 @@ def _configure(args):
         )
     if args.no_polish:
         config = config.replace(polish=config.polish.__class__(**{**config.polish.to_dict(), "enabled": False}))
-    if args.workers is not None:
-        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-        if args.workers > cores:
-            print(f"warning: --workers {args.workers} exceeds the {cores} cores here: using {cores}", file=sys.stderr)
-            args.workers = cores
-        config = config.replace(scan=config.scan.__class__(**{**config.scan.to_dict(), "workers": args.workers}))
-    return config
+    return config.replace(executor=executor_from_args(args, config.executor))
 
 
 def _print_comparison(metrics: dict, reference: dict) -> None:
@@ -358,7 +351,8 @@ def _scan(config, folder, resume: bool, progress: bool) -> int:
     print(
         f"cfb_pin.cli.optimize --scan: {len(grid)} weight combinations (step {s.step:g}, w_I <= {s.max_inertia:g}, "
         f"w_M <= {s.max_mass:g}){' + the torque-only design' if s.torque_only else ''}, GA "
-        f"{config.ga.population} x <= {config.ga.generations} generations, base seed {config.seed}"
+        f"{config.ga.population} x <= {config.ga.generations} generations, base seed {config.seed}, on a "
+        f"{config.executor.describe()}"
     )
     start = time.perf_counter()
     out = folder.path
@@ -371,6 +365,7 @@ def _scan(config, folder, resume: bool, progress: bool) -> int:
         seed=config.seed,
         resume=resume,
         progress=progress,
+        executor=config.executor,
     )
     summary = summarize_scan(result, config.problem, config.selection)
     compromise = summary.compromise

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from .._checks import check_table
 from ..errors import ConfigError, DataFileError, DesignError
+from ..executor import ExecutorSettings
 from ..model.design import PARAMETER_NAMES, Bounds
 from ..model.mass_properties import Material
 from ..model.problem import Constraints, Fit, Penalty, Problem, Scales, Weights
@@ -63,8 +64,9 @@ TABLES: dict[str, tuple[str, ...]] = {
     "bounds": PARAMETER_NAMES,
     "ga": tuple(GASettings.__dataclass_fields__),
     "polish": tuple(PolishSettings.__dataclass_fields__),
-    "scan": tuple(ScanSettings.__dataclass_fields__),
+    "scan": (*ScanSettings.__dataclass_fields__, "workers"),  # scan.workers: older name of executor.workers
     "selection": tuple(SelectionSettings.__dataclass_fields__),
+    "executor": tuple(ExecutorSettings.__dataclass_fields__),
 }
 _TOP_LEVEL = ("seed",)
 
@@ -80,6 +82,8 @@ class RunConfig:
         scan: Weight-scan settings.
         selection: Selection-rule settings.
         seed: Base seed (non-negative integer).
+        executor: Where batch work runs (local pool, Dask LocalCluster or scheduler); no result depends on it,
+            so it is left out of :meth:`to_dict` (and of every fingerprint).
     """
 
     problem: Problem = field(default_factory=Problem)
@@ -88,6 +92,7 @@ class RunConfig:
     scan: ScanSettings = field(default_factory=ScanSettings)
     selection: SelectionSettings = field(default_factory=SelectionSettings)
     seed: int = 0
+    executor: ExecutorSettings = field(default_factory=ExecutorSettings)
 
     def __post_init__(self):
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
@@ -352,10 +357,21 @@ def config_from_dict(data: Mapping, base: RunConfig | None = None, root=None) ->
     )
     ga = _build("ga", GASettings, {**base.ga.to_dict(), **_table(data, "ga")})
     polish = _build("polish", PolishSettings, {**base.polish.to_dict(), **_table(data, "polish")})
-    scan = _build("scan", ScanSettings, {**base.scan.to_dict(), **_table(data, "scan")})
+    scan_table = _table(data, "scan")
+    executor_table = _table(data, "executor")
+    if "workers" in scan_table:
+        executor_table.setdefault("workers", scan_table.pop("workers"))
+    scan = _build("scan", ScanSettings, {**base.scan.to_dict(), **scan_table})
+    executor = _build("executor", ExecutorSettings, {**base.executor.to_dict(), **executor_table})
     selection = _build("selection", SelectionSettings, {**base.selection.to_dict(), **_table(data, "selection")})
     return RunConfig(
-        problem=problem, ga=ga, polish=polish, scan=scan, selection=selection, seed=data.get("seed", base.seed)
+        problem=problem,
+        ga=ga,
+        polish=polish,
+        scan=scan,
+        selection=selection,
+        seed=data.get("seed", base.seed),
+        executor=executor,
     )
 
 

@@ -1,4 +1,4 @@
-"""The weight scan: GA + IPOPT for every weight combination in parallel processes, resumable (MODEL.md s. 9).
+"""The weight scan: GA + IPOPT for every weight combination through the batch executor, resumable (MODEL.md s. 9).
 
 Folder layout (``folder`` is the scan's results folder)::
 
@@ -6,25 +6,24 @@ Folder layout (``folder`` is the scan's results folder)::
     folder/scan/wT0.9_wI0.0_wM0.1.json        one file per finished combination (OptimizationRun record)
     folder/scan/torque_only.json              the independent torque-only design (same record)
 
-Each file is written atomically by the process that computed it as soon as it finishes, so an
-interrupted scan (Ctrl-C, a killed process) keeps every finished combination, and a resumed scan
-runs only the missing ones. A file counts only if its fingerprint matches the scan's.
+The combinations run through :func:`cfb_pin.executor.run_tasks` (a local pool, a Dask LocalCluster or a
+running Dask scheduler: same results). Each file is written atomically by this process as soon as its
+combination finishes, whatever ran it, so an interrupted scan (Ctrl-C, a killed process) keeps every
+finished combination, and a resumed scan runs only the missing ones. A file counts only if its
+fingerprint matches the scan's.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import multiprocessing
-import os
-import signal
-import sys
+import threading
 import time
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import ConfigError
+from ..errors import BatchError, ConfigError
+from ..executor import ExecutorSettings, TaskFailure, run_tasks
 from ..io.atomic import json_ready, read_json, write_json_atomic
 from ..model.design import Design
 from ..model.evaluator import BatchEvaluator, evaluate
@@ -85,8 +84,7 @@ def scan_fingerprint(
 
     problem_dict = problem.to_dict()
     problem_dict.pop("weights")
-    scan = scan_settings.to_dict()
-    scan.pop("workers")  # results do not depend on the number of processes
+    scan = scan_settings.to_dict()  # where the tasks run (cfb_pin.executor) is not part of it: results do not change
     return json_ready(
         {
             "cfb_pin": __version__,
@@ -176,27 +174,29 @@ class ScanInterrupted(KeyboardInterrupt):
 
 @dataclass(frozen=True)
 class _Job:
+    """One combination as a plain-data task: everything a worker needs to rebuild and optimize it."""
+
     name: str
     problem: Problem
     weights: Weights
     seed: int
-    path: Path
     fingerprint_hash: str
     ga: GASettings
     polish: PolishSettings
 
 
-_EVALUATORS: dict = {}
+_CACHE = threading.local()  # per worker thread: {problem: BatchEvaluator}, compiled on first use
 
 
 def _evaluator(problem: Problem) -> BatchEvaluator:
-    if problem not in _EVALUATORS:
-        _EVALUATORS[problem] = BatchEvaluator(problem, threads=1)
-    return _EVALUATORS[problem]
+    evaluators = _CACHE.__dict__.setdefault("evaluators", {})
+    if problem not in evaluators:
+        evaluators[problem] = BatchEvaluator(problem, threads=1)
+    return evaluators[problem]
 
 
 def _run_job(job: _Job) -> dict:
-    """Optimize one combination and write its file (runs in a worker process)."""
+    """Optimize one combination (runs wherever the executor puts it); the caller writes the record."""
     run = run_protocol(
         job.problem,
         weights=job.weights,
@@ -205,24 +205,7 @@ def _run_job(job: _Job) -> dict:
         seed=job.seed,
         evaluator=_evaluator(job.problem),
     )
-    record = {"name": job.name, "fingerprint": job.fingerprint_hash, **run.to_dict()}
-    write_json_atomic(job.path, record)
-    return json_ready(record)
-
-
-def _ignore_interrupts():
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _pool(workers: int):
-    """A process pool whose workers ignore Ctrl-C (the parent handles it and terminates them).
-
-    Workers are forked where the platform allows it (no re-import of the caller's main module, so
-    scripts need no ``if __name__ == "__main__"`` guard), spawned elsewhere.
-    """
-    methods = multiprocessing.get_all_start_methods()
-    method = "fork" if "fork" in methods and sys.platform.startswith("linux") else "spawn"
-    return multiprocessing.get_context(method).Pool(workers, initializer=_ignore_interrupts)
+    return json_ready({"name": job.name, "fingerprint": job.fingerprint_hash, **run.to_dict()})
 
 
 def _load(path: Path, fingerprint_hash: str) -> dict | None:
@@ -267,6 +250,37 @@ def _check_folder(scan_folder: Path, fingerprint: dict, resume: bool) -> None:
         )
 
 
+def _jobs(problem, scan_settings, ga_settings, polish_settings, seed, digest) -> list[_Job]:
+    """The combinations in grid order, the torque-only design first."""
+    jobs = [
+        _Job(
+            combination_name(w),
+            problem.replace(weights=w),
+            w,
+            weights_seed(seed, w),
+            digest,
+            ga_settings,
+            polish_settings,
+        )
+        for w in weight_grid(scan_settings)
+    ]
+    if scan_settings.torque_only:
+        seed_t = weights_seed(seed, TORQUE_ONLY_WEIGHTS, tag=1)
+        jobs.insert(
+            0,
+            _Job(
+                TORQUE_ONLY_NAME,
+                torque_only_problem(problem),
+                TORQUE_ONLY_WEIGHTS,
+                seed_t,
+                digest,
+                ga_settings,
+                polish_settings,
+            ),
+        )
+    return jobs
+
+
 def run_scan(
     problem: Problem,
     folder,
@@ -277,6 +291,7 @@ def run_scan(
     seed: int = 0,
     resume: bool = False,
     progress: bool = False,
+    executor: ExecutorSettings | None = None,
 ) -> ScanResult:
     """Optimize every weight combination (and the torque-only design), in parallel, resumable.
 
@@ -285,13 +300,16 @@ def run_scan(
         folder: Results folder; the combinations go to ``folder/scan/``.
         ga_settings: GA settings for every combination.
         polish_settings: IPOPT settings for every combination.
-        scan_settings: Grid, workers and whether to add the torque-only design.
+        scan_settings: Grid and whether to add the torque-only design.
         seed: Base seed; each combination's seed is :func:`~cfb_pin.optim.protocol.weights_seed` of it.
         resume: Continue a scan already in ``folder`` (same fingerprint required).
         progress: Show a progress bar over the combinations.
+        executor: Where the combinations run (default: a local pool, one process per core); the results
+            do not depend on it.
 
     Raises:
         ConfigError: The folder holds another scan, or a scan and ``resume`` is False.
+        BatchError: Some combinations raised (the others are on disk; ``resume`` retries the failed ones).
         ScanInterrupted: On Ctrl-C; finished combinations stay on disk.
     """
     ga_settings = GASettings() if ga_settings is None else ga_settings
@@ -304,80 +322,24 @@ def run_scan(
     digest = _hash(fingerprint)
     _check_folder(scan_folder, fingerprint, resume)
     write_json_atomic(scan_folder / _FINGERPRINT_FILE, fingerprint)
-
-    jobs = [
-        _Job(
-            combination_name(w),
-            problem.replace(weights=w),
-            w,
-            weights_seed(seed, w),
-            scan_folder / f"{combination_name(w)}.json",
-            digest,
-            ga_settings,
-            polish_settings,
-        )
-        for w in weight_grid(scan_settings)
-    ]
-    if scan_settings.torque_only:
-        torque_problem = torque_only_problem(problem)
-        jobs.insert(
-            0,
-            _Job(
-                TORQUE_ONLY_NAME,
-                torque_problem,
-                TORQUE_ONLY_WEIGHTS,
-                weights_seed(seed, TORQUE_ONLY_WEIGHTS, tag=1),
-                scan_folder / f"{TORQUE_ONLY_NAME}.json",
-                digest,
-                ga_settings,
-                polish_settings,
-            ),
-        )
-    records = {job.name: _load(job.path, digest) for job in jobs}
+    jobs = _jobs(problem, scan_settings, ga_settings, polish_settings, seed, digest)
+    records = {job.name: _load(scan_folder / f"{job.name}.json", digest) for job in jobs}
     records = {name: record for name, record in records.items() if record is not None}
     pending = [job for job in jobs if job.name not in records]
 
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-    if (scan_settings.workers or 0) > cores:
-        warnings.warn(
-            f"scan.workers = {scan_settings.workers} exceeds the {cores} cores here: using {cores}",
-            RuntimeWarning,
-            stacklevel=2,
-        )
-    workers = min(scan_settings.workers or cores, cores, max(len(pending), 1))
-    # The pool starts before the progress bar's monitor thread, so forked workers inherit no threads.
-    pool = _pool(workers) if workers > 1 else None
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
+    def store(index: int, record) -> None:  # in this process, as each combination finishes
+        if not isinstance(record, TaskFailure):
+            write_json_atomic(scan_folder / f"{record['name']}.json", record)
+            records[record["name"]] = record
 
-        bar = tqdm(total=len(jobs), initial=len(jobs) - len(pending), desc="scan", unit="comb")
     try:
-        if pool is None:
-            for job in pending:
-                records[job.name] = _run_job(job)
-                if bar is not None:
-                    bar.update(1)
-        else:
-            try:
-                for record in pool.imap_unordered(_run_job, pending):
-                    records[record["name"]] = record
-                    if bar is not None:
-                        bar.update(1)
-                        bar.set_postfix_str(record["name"], refresh=False)
-                pool.close()
-            except BaseException:
-                pool.terminate()
-                raise
-            finally:
-                pool.join()
+        outcomes = run_tasks(_run_job, pending, executor, on_result=store, label="scan", progress=progress)
     except KeyboardInterrupt:
-        finished = sum(_load(job.path, digest) is not None for job in jobs)
+        finished = sum(_load(scan_folder / f"{job.name}.json", digest) is not None for job in jobs)
         raise ScanInterrupted(finished, len(jobs), scan_folder) from None
-    finally:
-        if bar is not None:
-            bar.close()
-
+    failures = [(job.name, outcome) for job, outcome in zip(pending, outcomes) if isinstance(outcome, TaskFailure)]
+    if failures:
+        raise BatchError("scan", failures, len(jobs), scan_folder)
     entries = tuple(ScanEntry.from_record(records[job.name]) for job in jobs if job.name != TORQUE_ONLY_NAME)
     torque_only = ScanEntry.from_record(records[TORQUE_ONLY_NAME]) if TORQUE_ONLY_NAME in records else None
     return ScanResult(

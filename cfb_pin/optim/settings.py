@@ -122,14 +122,14 @@ class ScanSettings(_Settings):
         step: Grid step of w_I and w_M (paper: 0.1).
         max_inertia: Largest w_I (paper: 0.5).
         max_mass: Largest w_M (paper: 0.5); w_T = 1 - w_I - w_M, combinations with w_T < 0 are skipped.
-        workers: Parallel processes (None: one per core).
         torque_only: Also compute the independent torque-only design.
+
+    Where the combinations run is not a scan setting: see :class:`cfb_pin.executor.ExecutorSettings`.
     """
 
     step: float = 0.1
     max_inertia: float = 0.5
     max_mass: float = 0.5
-    workers: int | None = None
     torque_only: bool = True
 
     def __post_init__(self):
@@ -144,8 +144,6 @@ class ScanSettings(_Settings):
                     value=value,
                 )
             self._set(key, value)
-        if self.workers is not None:
-            self._set("workers", check_integer(self.workers, "scan.workers", 1))
         self._set("torque_only", check_flag(self.torque_only, "scan.torque_only"))
 
 

@@ -132,7 +132,7 @@ def test_workers_beyond_the_cores_are_capped_with_a_warning(tmp_path, capsys, mo
 
     cores = len(os.sched_getaffinity(0))
     assert f"warning: --workers 1000 exceeds the {cores} cores here: using {cores}" in err
-    assert seen["scan_settings"].workers == cores
+    assert seen["executor"].workers == cores
 
 
 def test_workspace_samples_are_capped_at_what_compiles(tmp_path, capsys):

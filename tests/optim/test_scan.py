@@ -13,6 +13,7 @@ import pytest
 from conftest import strip_timings
 
 from cfb_pin.errors import ConfigError
+from cfb_pin.executor import ExecutorSettings
 from cfb_pin.io.atomic import read_json
 from cfb_pin.model.problem import Problem
 from cfb_pin.model.target import Workspace
@@ -65,7 +66,8 @@ def tiny_scan(folder, **kwargs):
         folder,
         ga_settings=GASettings(population=20, generations=15, stall_generations=15),
         polish_settings=PolishSettings(starts=1),
-        scan_settings=ScanSettings(step=0.5, workers=1, **kwargs.pop("scan", {})),
+        scan_settings=ScanSettings(step=0.5, **kwargs.pop("scan", {})),
+        executor=kwargs.pop("executor", ExecutorSettings(workers=1)),
         **kwargs,
     )
 
