@@ -1,0 +1,110 @@
+"""The files of a design catalogue: catalogue.csv and catalogue.json (one line per row), each row's results folder."""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+from ..model.design import PARAMETER_NAMES, PARAMETER_UNITS
+from ..optim.catalogue import ROWS_FOLDER, CatalogueEntry, CatalogueResult
+from .atomic import json_ready, write_json_atomic, write_text_atomic
+from .results import write_results
+
+__all__ = ["CATALOGUE_SCHEMA", "CSV_COLUMNS", "catalogue_rows", "write_catalogue", "write_row_results"]
+
+#: Version of the catalogue.json layout.
+CATALOGUE_SCHEMA = 1
+_METRICS = ("E_T", "I_mean", "M", "d_G", "J")
+#: Columns of catalogue.csv (units in catalogue.json's "units").
+CSV_COLUMNS = (
+    "id",
+    "status",
+    "feasible",
+    *_METRICS,
+    *PARAMETER_NAMES,
+    "a1",
+    "a2",
+    "w_T",
+    "w_I",
+    "w_M",
+    "seed",
+    "seconds",
+    "error",
+)
+_UNITS = {
+    **PARAMETER_UNITS,
+    "E_T": "N mm",
+    "I_mean": "g mm^2",
+    "M": "g",
+    "d_G": "mm",
+    "J": "-",
+    "a1": "N mm/rad",
+    "a2": "N mm/rad^2",
+    "seconds": "s",
+}
+
+
+def catalogue_rows(result: CatalogueResult) -> list[dict]:
+    """One flat dict per spec row, in spec order, with the :data:`CSV_COLUMNS` keys (None where not applicable)."""
+    rows = []
+    for entry in result.entries:
+        record = entry.record or {}
+        metrics, design = record.get("metrics") or {}, record.get("design") or {}
+        w_t, w_i, w_m = entry.problem.weights.as_tuple()
+        row = {"id": entry.row.id, "status": "ok" if entry.ok else "failed", "feasible": entry.feasible}
+        row.update({name: metrics.get(name) for name in _METRICS})
+        row.update({name: design.get(name) for name in PARAMETER_NAMES})
+        row.update(a1=entry.problem.target.a1, a2=entry.problem.target.a2, w_T=w_t, w_I=w_i, w_M=w_m, seed=entry.seed)
+        row.update(seconds=record.get("seconds"), error=entry.error)
+        rows.append(row)
+    return rows
+
+
+def _csv(rows: list[dict]) -> str:
+    stream = io.StringIO()
+    writer = csv.DictWriter(stream, fieldnames=CSV_COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow(
+            {
+                key: "" if value is None else repr(value) if isinstance(value, float) else value
+                for key, value in row.items()
+            }
+        )
+    return stream.getvalue()
+
+
+def write_catalogue(folder, result: CatalogueResult, settings: dict | None = None) -> list[Path]:
+    """catalogue.csv and catalogue.json of a finished catalogue (floats written so that they read back exactly).
+
+    Args:
+        folder: The catalogue's output folder.
+        result: The finished catalogue.
+        settings: Settings to store in catalogue.json (GA, IPOPT, base problem, seed...).
+    """
+    folder = Path(folder)
+    document = {
+        "schema": CATALOGUE_SCHEMA,
+        "kind": "catalogue",
+        "units": _UNITS,
+        "settings": settings or {},
+        "rows": [entry.to_dict() for entry in result.entries],
+    }
+    return [
+        write_text_atomic(folder / "catalogue.csv", _csv(catalogue_rows(result))),
+        write_json_atomic(folder / "catalogue.json", json_ready(document)),
+    ]
+
+
+def write_row_results(folder, entry: CatalogueEntry, settings: dict | None = None) -> list[Path]:
+    """The results folder of one finished row, ``folder/rows/<id>/`` (see :func:`~cfb_pin.io.results.write_results`)."""
+    extra = {"catalogue_row": {"id": entry.row.id, "spec": entry.row.spec}}
+    return write_results(
+        Path(folder) / ROWS_FOLDER / entry.row.id,
+        entry.problem,
+        entry.record,
+        kind="catalogue",
+        settings=settings,
+        extra=extra,
+    )

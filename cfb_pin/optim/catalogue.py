@@ -1,0 +1,289 @@
+"""A design catalogue: the full GA + IPOPT protocol for every row of a spec, on any executor, resumable.
+
+Each row of a :mod:`~cfb_pin.optim.catalogue_spec` table is one task of :func:`cfb_pin.executor.run_tasks` (local
+pool, Dask LocalCluster or Dask scheduler: same results). A row runs
+:func:`~cfb_pin.optim.protocol.run_protocol` with the seed :func:`~cfb_pin.optim.protocol.weights_seed` (row seed,
+weights), so it gives the same design as the single run ``python -m cfb_pin.optimize`` with the same target,
+weights, bounds and seed. Folder layout (``folder`` is the catalogue's output folder)::
+
+    folder/catalogue_settings.json     what every row shares (base problem, GA, IPOPT, seed, version)
+    folder/rows/<id>/row.json          a finished row (its record and fingerprint); written last, by this process
+    folder/rows/<id>/...               whatever ``on_row`` writes first (the command line: the results folder)
+
+A resumed catalogue skips every row whose ``row.json`` fingerprint matches (rows may be added to the spec
+between runs); failed rows are run again.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import threading
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import ConfigError
+from ..executor import ExecutorSettings, TaskFailure, run_tasks
+from ..io.atomic import json_ready, read_json, write_json_atomic
+from ..model.evaluator import BatchEvaluator
+from ..model.problem import Problem
+from .catalogue_spec import CatalogueRow
+from .ga import GASettings
+from .polish import PolishSettings
+from .protocol import run_protocol, weights_seed
+
+__all__ = ["ROWS_FOLDER", "CatalogueEntry", "CatalogueResult", "CatalogueInterrupted", "run_catalogue"]
+
+ROWS_FOLDER = "rows"
+_SETTINGS_FILE = "catalogue_settings.json"
+
+
+@dataclass(frozen=True)
+class CatalogueEntry:
+    """One row of a finished catalogue.
+
+    Attributes:
+        row: The spec row.
+        problem: The row's problem (base problem with its target, weights and bounds).
+        seed: Seed of its GA.
+        record: The stored record (OptimizationRun.to_dict() plus id and fingerprint); None if the row failed.
+        error: ``"ExceptionType: message"`` of a failed row, else None.
+        details: Traceback of a failed row.
+        computed: Computed by this call (False: loaded from disk).
+    """
+
+    row: CatalogueRow
+    problem: Problem
+    seed: int
+    record: dict | None
+    error: str | None = None
+    details: str = field(default="", repr=False)
+    computed: bool = field(default=True, compare=False)
+
+    @property
+    def ok(self) -> bool:
+        """The row ran to the end."""
+        return self.record is not None
+
+    @property
+    def feasible(self) -> bool:
+        """The row's final design satisfies every condition."""
+        return self.ok and bool(self.record["metrics"]["feasible"])
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary: the spec, target, weights, seed, design, metrics, feasibility, seconds, error."""
+        record = self.record or {}
+        return json_ready(
+            {
+                "id": self.row.id,
+                "status": "ok" if self.ok else "failed",
+                "spec": self.row.spec,
+                "target": {"a1": self.problem.target.a1, "a2": self.problem.target.a2},
+                "weights": list(self.problem.weights.as_tuple()),
+                "bounds": self.problem.bounds.to_dict(),
+                "seed": self.seed,
+                "feasible": self.feasible,
+                "design": record.get("design"),
+                "metrics": record.get("metrics"),
+                "seconds": record.get("seconds"),
+                "error": self.error,
+                "folder": f"{ROWS_FOLDER}/{self.row.id}",
+            }
+        )
+
+
+@dataclass(frozen=True)
+class CatalogueResult:
+    """A finished catalogue.
+
+    Attributes:
+        entries: One entry per spec row, in spec order.
+        folder: The output folder.
+        computed: Rows computed by this call (the others were loaded from disk).
+        seconds: Wall time of this call, s.
+    """
+
+    entries: tuple
+    folder: Path
+    computed: int
+    seconds: float = field(compare=False)
+
+    @property
+    def failed(self) -> tuple:
+        """The entries that raised."""
+        return tuple(e for e in self.entries if not e.ok)
+
+
+class CatalogueInterrupted(KeyboardInterrupt):
+    """The catalogue was interrupted; every finished row is on disk.
+
+    Attributes:
+        finished: Rows on disk.
+        total: Rows in the spec.
+        folder: The output folder.
+    """
+
+    def __init__(self, finished: int, total: int, folder: Path):
+        super().__init__(
+            f"catalogue interrupted with {finished} of {total} rows finished (kept in {folder / ROWS_FOLDER}); "
+            f"run again with --resume to continue"
+        )
+        self.finished, self.total, self.folder = finished, total, folder
+
+
+@dataclass(frozen=True)
+class _RowJob:
+    """One row as a plain-data task: everything a worker needs to rebuild and optimize it."""
+
+    id: str
+    problem: Problem
+    seed: int
+    fingerprint_hash: str
+    ga: GASettings
+    polish: PolishSettings
+
+
+_CACHE = threading.local()  # per worker thread: the last row's compiled evaluator
+
+
+def _run_row(job: _RowJob) -> dict:
+    """GA + IPOPT for one row (runs wherever the executor puts it); the caller writes the files."""
+    cached = getattr(_CACHE, "evaluator", None)
+    if cached is None or cached[0] != job.problem:
+        cached = _CACHE.evaluator = (job.problem, BatchEvaluator(job.problem, threads=1))
+    run = run_protocol(job.problem, ga_settings=job.ga, polish_settings=job.polish, seed=job.seed, evaluator=cached[1])
+    return json_ready({"id": job.id, "fingerprint": job.fingerprint_hash, **run.to_dict()})
+
+
+def _digest(document: dict) -> str:
+    return hashlib.sha256(json.dumps(json_ready(document), sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _shared_settings(problem: Problem, ga: GASettings, polish: PolishSettings, seed: int) -> dict:
+    from .._version import __version__
+
+    return json_ready(
+        {
+            "cfb_pin": __version__,
+            "problem": problem.to_dict(),
+            "ga": ga.to_dict(),
+            "polish": polish.to_dict(),
+            "seed": int(seed),
+        }
+    )
+
+
+def _check_folder(folder: Path, shared: dict, resume: bool) -> None:
+    marker = folder / _SETTINGS_FILE
+    if not marker.exists():
+        if (folder / ROWS_FOLDER).exists():
+            raise ConfigError(
+                f"{folder} holds rows but no {_SETTINGS_FILE}; choose another output folder",
+                key="out",
+                value=str(folder),
+            )
+        return
+    if not resume:
+        raise ConfigError(
+            f"{folder} already holds a catalogue: pass --resume (resume=True) to continue it, or "
+            f"choose another output folder",
+            key="out",
+            value=str(folder),
+        )
+    stored = read_json(marker)
+    if stored != shared:
+        differing = sorted(k for k in set(stored) | set(shared) if stored.get(k) != shared.get(k))
+        raise ConfigError(
+            f"{folder} holds a catalogue with other settings ({', '.join(differing)} differ); choose "
+            f"another output folder",
+            key="out",
+            value=str(folder),
+        )
+
+
+def _load(path: Path, digest: str) -> dict | None:
+    try:
+        record = read_json(path)
+    except (OSError, ValueError):
+        return None
+    return record if isinstance(record, dict) and record.get("fingerprint") == digest else None
+
+
+def run_catalogue(
+    rows: Sequence[CatalogueRow],
+    folder,
+    *,
+    problem: Problem | None = None,
+    ga_settings: GASettings | None = None,
+    polish_settings: PolishSettings | None = None,
+    seed: int = 0,
+    resume: bool = False,
+    progress: bool = False,
+    executor: ExecutorSettings | None = None,
+    on_row: Callable[[CatalogueEntry], None] | None = None,
+) -> CatalogueResult:
+    """Optimize every row (GA, then IPOPT), through the executor, resumable.
+
+    Args:
+        rows: The spec rows (:func:`~cfb_pin.optim.catalogue_spec.read_spec`).
+        folder: Output folder; each row goes to ``folder/rows/<id>/``.
+        problem: Base problem (workspace, material, scales, constraints, default weights and bounds).
+        ga_settings: GA settings of every row.
+        polish_settings: IPOPT settings of every row.
+        seed: Base seed of the rows without their own.
+        resume: Continue a catalogue already in ``folder`` (same shared settings required).
+        progress: Show a progress bar over the rows.
+        executor: Where the rows run (default: a local pool); the results do not depend on it.
+        on_row: Called in this process with each row that finishes, before its ``row.json`` is written
+            (e.g. to write its results folder).
+
+    Raises:
+        ConfigError: A row does not make a problem, or the folder holds another catalogue.
+        CatalogueInterrupted: On Ctrl-C; finished rows stay on disk.
+    """
+    problem = Problem() if problem is None else problem
+    ga_settings = GASettings() if ga_settings is None else ga_settings
+    polish_settings = PolishSettings() if polish_settings is None else polish_settings
+    start = time.perf_counter()
+    folder = Path(folder)
+    shared = _shared_settings(problem, ga_settings, polish_settings, seed)
+    _check_folder(folder, shared, resume)
+    jobs = []
+    for row in rows:  # every row is checked before anything runs
+        row_problem = row.problem(problem)
+        row_seed = weights_seed(seed if row.seed is None else row.seed, row_problem.weights)
+        digest = _digest({"shared": shared, "problem": row_problem.to_dict(), "seed": row_seed, "id": row.id})
+        jobs.append(_RowJob(row.id, row_problem, row_seed, digest, ga_settings, polish_settings))
+    write_json_atomic(folder / _SETTINGS_FILE, shared)
+    entries = {}
+    for row, job in zip(rows, jobs):
+        record = _load(folder / ROWS_FOLDER / row.id / "row.json", job.fingerprint_hash)
+        if record is not None:
+            entries[row.id] = CatalogueEntry(row, job.problem, job.seed, record, computed=False)
+    pending = [(row, job) for row, job in zip(rows, jobs) if row.id not in entries]
+
+    def store(index: int, outcome) -> None:  # in this process, as each row finishes
+        row, job = pending[index]
+        if isinstance(outcome, TaskFailure):
+            entries[row.id] = CatalogueEntry(row, job.problem, job.seed, None, outcome.error, outcome.details)
+            return
+        entry = entries[row.id] = CatalogueEntry(row, job.problem, job.seed, outcome)
+        if on_row is not None:
+            on_row(entry)
+        write_json_atomic(folder / ROWS_FOLDER / row.id / "row.json", outcome)
+
+    try:
+        run_tasks(
+            _run_row, [job for _, job in pending], executor, on_result=store, label="catalogue", progress=progress
+        )
+    except KeyboardInterrupt:
+        finished = sum(_load(folder / ROWS_FOLDER / j.id / "row.json", j.fingerprint_hash) is not None for j in jobs)
+        raise CatalogueInterrupted(finished, len(jobs), folder) from None
+    return CatalogueResult(
+        entries=tuple(entries[row.id] for row in rows),
+        folder=folder,
+        computed=len(pending),
+        seconds=time.perf_counter() - start,
+    )
