@@ -23,8 +23,7 @@ CSV_COLUMNS = (
     "feasible",
     *_METRICS,
     *PARAMETER_NAMES,
-    "a1",
-    "a2",
+    "target",
     "w_T",
     "w_I",
     "w_M",
@@ -39,8 +38,6 @@ _UNITS = {
     "M": "g",
     "d_G": "mm",
     "J": "-",
-    "a1": "N mm/rad",
-    "a2": "N mm/rad^2",
     "seconds": "s",
 }
 
@@ -55,7 +52,7 @@ def catalogue_rows(result: CatalogueResult) -> list[dict]:
         row = {"id": entry.row.id, "status": "ok" if entry.ok else "failed", "feasible": entry.feasible}
         row.update({name: metrics.get(name) for name in _METRICS})
         row.update({name: design.get(name) for name in PARAMETER_NAMES})
-        row.update(a1=entry.problem.target.a1, a2=entry.problem.target.a2, w_T=w_t, w_I=w_i, w_M=w_m, seed=entry.seed)
+        row.update(target=entry.problem.target.describe(), w_T=w_t, w_I=w_i, w_M=w_m, seed=entry.seed)
         row.update(seconds=record.get("seconds"), error=entry.error)
         rows.append(row)
     return rows

@@ -3,8 +3,14 @@
 Columns (mm, g, N, rad like the rest of :mod:`cfb_pin.optim`):
 
 - ``id`` (required): a unique name of letters, digits, ``.``, ``_`` and ``-`` (the row's folder name);
-- the target, one of: ``a1, a2`` (tau_ref = a1 dtheta + a2 dtheta^2, N mm/rad and N mm/rad^2) or
-  ``k_min, k_max, preload_min, preload_max`` (antagonistic stiffness, N mm/rad, at the two preloads, rad);
+- the target, one of (the kinds of :mod:`cfb_pin.model.target`, as the command line's target options):
+  ``a1, a2`` (tau_ref = a1 dtheta + a2 dtheta^2, N mm/rad, N mm/rad^2); ``coefficients`` (a1 a2 ... an,
+  a_i in N mm/rad^i, separated by spaces or semicolons); ``k_min, k_max, preload_min, preload_max``
+  (antagonistic stiffness, N mm/rad, at the two preloads, rad); ``target_file`` (CSV of flexion rad, torque
+  N mm); ``stiffness_profile`` (k0 k1 ..., K_ref = sum k_i dtheta^i); ``stiffness_file`` (CSV of flexion rad,
+  stiffness N mm/rad); files are read relative to the spec's folder, here, so no worker needs them;
+- optional ``extrapolate`` (true/false, for file targets), ``workspace`` (start stop [samples], rad),
+  ``fit`` (rmse or minimax), ``torque_band`` (N mm);
 - optional ``w_T, w_I, w_M`` (the three objective weights, else the configuration's);
 - optional bounds overrides ``<parameter>_lower`` / ``<parameter>_upper`` (e.g. ``l1_upper``, in its unit);
 - optional ``seed`` (the row's base seed, else the configuration's).
@@ -24,7 +30,6 @@ from pathlib import Path
 from ..errors import ConfigError, DesignError
 from ..model.design import PARAMETER_NAMES, Bounds
 from ..model.problem import Problem, Weights
-from ..model.target import Target
 
 __all__ = [
     "SPEC_COLUMNS",
@@ -35,10 +40,13 @@ __all__ = [
 
 _POLYNOMIAL = ("a1", "a2")
 _STIFFNESS = ("k_min", "k_max", "preload_min", "preload_max")
+_LISTS = ("coefficients", "stiffness_profile")  # numbers separated by spaces, semicolons or quoted commas
+_FILES = ("target_file", "stiffness_file")
+_OPTIONS = ("extrapolate", "workspace", "fit", "torque_band")
 _WEIGHTS = ("w_T", "w_I", "w_M")
 _BOUNDS = tuple(f"{name}_{side}" for name in PARAMETER_NAMES for side in ("lower", "upper"))
 #: Every column a spec may have.
-SPEC_COLUMNS = ("id", *_POLYNOMIAL, *_STIFFNESS, *_WEIGHTS, *_BOUNDS, "seed")
+SPEC_COLUMNS = ("id", *_POLYNOMIAL, *_LISTS, *_STIFFNESS, *_FILES, *_OPTIONS, *_WEIGHTS, *_BOUNDS, "seed")
 _ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,99}$")
 
 
@@ -48,7 +56,8 @@ class CatalogueRow:
 
     Attributes:
         id: The row's name (its folder under ``rows/``).
-        target: Its target torque curve.
+        options: Its target, workspace and fit as keyword arguments of
+            :func:`~cfb_pin.optim.config.apply_problem_options` (``(name, value)`` pairs; files as absolute paths).
         weights: Its objective weights (None: the configuration's).
         bounds: Bounds overrides ``((parameter, lower or None, upper or None), ...)`` in the parameter's unit.
         seed: Its base seed (None: the configuration's).
@@ -56,18 +65,20 @@ class CatalogueRow:
     """
 
     id: str
-    target: Target
+    options: tuple = ()
     weights: Weights | None = None
     bounds: tuple = ()
     seed: int | None = None
     spec: dict = field(default_factory=dict, compare=False)
 
     def problem(self, base: Problem) -> Problem:
-        """``base`` with this row's target, weights and bounds.
+        """``base`` with this row's target (read here if it is a file), workspace, fit, weights and bounds.
 
         Raises:
-            ConfigError: The bounds or the target do not make a problem (names the row and the column).
+            ConfigError: The target, its file or the bounds do not make a problem (names the row and the column).
         """
+        from .config import apply_problem_options
+
         lower, upper = base.bounds.as_arrays()
         pairs = {}
         for name, low, high in self.bounds:
@@ -75,7 +86,8 @@ class CatalogueRow:
             pairs[name] = (float(lower[i]) if low is None else low, float(upper[i]) if high is None else high)
         try:
             bounds = Bounds.from_mapping(pairs, base=base.bounds) if pairs else base.bounds
-            return base.replace(target=self.target, weights=self.weights or base.weights, bounds=bounds)
+            problem = apply_problem_options(base, **dict(self.options))
+            return problem.replace(weights=self.weights or base.weights, bounds=bounds)
         except DesignError as exc:
             raise ConfigError(f"row {self.id!r}: {exc}", key=f"{exc.parameter}_lower", value=exc.value) from exc
         except ConfigError as exc:
@@ -94,33 +106,64 @@ def _number(cells: dict, column: str, row_id: str) -> float:
     return value
 
 
-def _target(cells: dict, row_id: str) -> Target:
-    given = [
-        kind
-        for kind, columns in (("polynomial", _POLYNOMIAL), ("stiffness", _STIFFNESS))
-        if any(c in cells for c in columns)
-    ]
+def _numbers_text(cells: dict, columns, row_id: str) -> str:
+    """Comma-separated numbers for apply_problem_options, from one list cell or several number cells."""
+    if len(columns) == 1:
+        parts = [p for p in re.split(r"[\s;,]+", cells[columns[0]]) if p]
+        values = [_number({columns[0]: p}, columns[0], row_id) for p in parts]
+    else:
+        values = [_number(cells, c, row_id) for c in columns]
+    return ",".join(repr(v) for v in values)
+
+
+def _target_options(cells: dict, row_id: str, root: Path) -> dict:
+    kinds = {
+        "a1": _POLYNOMIAL,
+        "coefficients": ("coefficients",),
+        "k_min": _STIFFNESS,
+        "stiffness_profile": ("stiffness_profile",),
+        "target_file": ("target_file",),
+        "stiffness_file": ("stiffness_file",),
+    }
+    given = [kind for kind, columns in kinds.items() if any(c in cells for c in columns)]
     if len(given) != 1:
         raise ConfigError(
-            f"row {row_id!r}: give the target as a1, a2 or as k_min, k_max, preload_min, preload_max "
-            f"(exactly one of the two)",
+            f"row {row_id!r}: give one target: a1, a2; coefficients; k_min, k_max, preload_min, preload_max; "
+            f"stiffness_profile; target_file or stiffness_file (got {len(given)})",
             key="a1",
             value=cells,
         )
-    columns = _POLYNOMIAL if given[0] == "polynomial" else _STIFFNESS
+    columns = kinds[given[0]]
     missing = [c for c in columns if c not in cells]
     if missing:
         raise ConfigError(
             f"row {row_id!r}: {missing[0]} is missing (the target needs {', '.join(columns)})", key=missing[0]
         )
-    values = [_number(cells, c, row_id) for c in columns]
-    try:
-        return Target(*values) if given[0] == "polynomial" else Target.from_stiffness_range(*values)
-    except ConfigError as exc:
-        raise ConfigError(f"row {row_id!r}: {exc}", key=exc.key, value=exc.value) from exc
+    if given[0] in _FILES:
+        path = Path(cells[given[0]]).expanduser()
+        options = {given[0]: str(path if path.is_absolute() else (root / path).resolve())}
+    else:
+        name = {"a1": "target", "coefficients": "target", "k_min": "stiffness_range"}.get(given[0], given[0])
+        options = {name: _numbers_text(cells, columns, row_id)}
+    if "extrapolate" in cells:
+        flag = cells["extrapolate"].lower()
+        if flag not in ("true", "false", "yes", "no", "1", "0"):
+            raise ConfigError(
+                f"row {row_id!r}: extrapolate must be true or false, got {cells['extrapolate']!r}",
+                key="extrapolate",
+                value=cells["extrapolate"],
+            )
+        options["extrapolate"] = flag in ("true", "yes", "1")
+    if "workspace" in cells:
+        options["workspace"] = ",".join(p for p in re.split(r"[\s;,]+", cells["workspace"]) if p)
+    if "fit" in cells:
+        options["fit"] = cells["fit"]
+    if "torque_band" in cells:
+        options["torque_band"] = _number(cells, "torque_band", row_id)
+    return options
 
 
-def _row(cells: dict, line: int, source: str) -> CatalogueRow:
+def _row(cells: dict, line: int, source: str, root: Path) -> CatalogueRow:
     row_id = cells.get("id", "")
     if not _ID.match(row_id):
         raise ConfigError(
@@ -152,12 +195,17 @@ def _row(cells: dict, line: int, source: str) -> CatalogueRow:
                 value=cells["seed"],
             )
         seed = int(value)
-    target = _target(cells, row_id)
-    return CatalogueRow(id=row_id, target=target, weights=weights, bounds=tuple(bounds), seed=seed, spec=cells)
+    options = tuple(sorted(_target_options(cells, row_id, root).items()))
+    return CatalogueRow(id=row_id, options=options, weights=weights, bounds=tuple(bounds), seed=seed, spec=cells)
 
 
-def parse_spec(text: str, source: str = "spec") -> tuple[CatalogueRow, ...]:
+def parse_spec(text: str, source: str = "spec", root=None) -> tuple[CatalogueRow, ...]:
     """The rows of a catalogue spec given as CSV text (see the module docstring for the columns).
+
+    Args:
+        text: The CSV text.
+        source: Its name in error messages.
+        root: Folder that relative target files are read from (default: the working directory).
 
     Raises:
         ConfigError: Unknown column, duplicate id, a missing or malformed cell (names the row and the column).
@@ -168,7 +216,7 @@ def parse_spec(text: str, source: str = "spec") -> tuple[CatalogueRow, ...]:
     if "id" not in header or unknown:
         problem = f"unknown column {unknown[0]!r}" if unknown else "no 'id' column"
         raise ConfigError(
-            f"{source}: {problem}; the columns are id, {', '.join(SPEC_COLUMNS[1:7])}, w_T, w_I, w_M, "
+            f"{source}: {problem}; the columns are id, {', '.join(SPEC_COLUMNS[1:16])}, w_T, w_I, w_M, "
             f"<parameter>_lower/_upper for {', '.join(PARAMETER_NAMES)}, seed",
             key="columns",
             value=unknown[0] if unknown else header,
@@ -179,7 +227,7 @@ def parse_spec(text: str, source: str = "spec") -> tuple[CatalogueRow, ...]:
         cells = {k: v for k, v in cells.items() if v}
         if not cells:
             continue
-        row = _row(cells, line, source)
+        row = _row(cells, line, source, Path.cwd() if root is None else Path(root))
         if row.id in seen:
             raise ConfigError(f"{source}, line {line}: id {row.id!r} appears twice", key="id", value=row.id)
         seen.add(row.id)
@@ -200,4 +248,4 @@ def read_spec(path) -> tuple[CatalogueRow, ...]:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"Cannot read the catalogue spec '{path}': {exc}", key="spec", value=str(path)) from exc
-    return parse_spec(text, source=str(path))
+    return parse_spec(text, source=str(path), root=path.parent)

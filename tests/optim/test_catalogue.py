@@ -67,7 +67,7 @@ def test_a_row_is_the_single_run_with_its_target_weights_bounds_and_seed(finishe
     assert short.record["metrics"] == pytest.approx(single.metrics)
     assert short.record["design"]["l1"] <= 45.0
     soft = result.entries[1]
-    assert soft.problem.target.a2 == pytest.approx((60 - 120) / (4 * 0.5)) and soft.seed == weights_seed(
+    assert soft.problem.target.coefficients[1] == pytest.approx((60 - 120) / (4 * 0.5)) and soft.seed == weights_seed(
         3, PROBLEM.weights
     )
     assert all(e.ok and e.error is None for e in result.entries)
@@ -97,7 +97,7 @@ def test_a_row_that_raises_is_reported_and_the_others_finish(tmp_path, monkeypat
     original = catalogue_module.run_protocol
 
     def fragile(problem, **kwargs):
-        if problem.target.a1 == 60:
+        if problem.target.coefficients[0] == 60:
             raise RuntimeError("no design for this target")
         return original(problem, **kwargs)
 

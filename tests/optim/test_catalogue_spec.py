@@ -6,7 +6,7 @@ import pytest
 
 from cfb_pin.errors import ConfigError
 from cfb_pin.model.problem import Problem, Weights
-from cfb_pin.model.target import Target
+from cfb_pin.model.target import PolynomialTarget, SampledTarget
 from cfb_pin.optim.catalogue_spec import SPEC_COLUMNS, parse_spec, read_spec
 
 
@@ -20,17 +20,18 @@ def test_rows_read_targets_weights_bounds_and_seeds():
     )
     assert [r.id for r in rows] == ["paper", "soft", "stiff"]
     paper, soft, stiff = rows
-    assert paper.target == Target(73.6, -35.5) and paper.weights is None and paper.bounds == () and paper.seed is None
+    base = Problem()
+    assert paper.problem(base).target == PolynomialTarget((73.6, -35.5))
+    assert paper.weights is None and paper.bounds == () and paper.seed is None
     # The stiffness range K_q = 2 (a1 + 2 a2 e): 147.2 at e = 0 and 76.2 at e = 0.5 is the paper's target.
-    assert soft.target.a1 == pytest.approx(73.6) and soft.target.a2 == pytest.approx(-35.5)
+    assert soft.problem(base).target.coefficients == pytest.approx((73.6, -35.5))
     assert soft.weights == Weights(0.8, 0.1, 0.1) and soft.seed == 7
     assert soft.bounds == (("l1", None, 40.0),) and stiff.bounds == (("k", 0.02, None),)
-    base = Problem()
     problem = soft.problem(base)
     lower, upper = problem.bounds.as_arrays()
     base_lower, base_upper = base.bounds.as_arrays()
     assert upper[0] == 40.0 and lower[0] == base_lower[0] and (upper[1:] == base_upper[1:]).all()
-    assert problem.weights == Weights(0.8, 0.1, 0.1) and problem.target == soft.target
+    assert problem.weights == Weights(0.8, 0.1, 0.1)
     assert paper.problem(base).weights == base.weights and paper.problem(base).bounds == base.bounds
     assert stiff.problem(base).bounds.as_arrays()[0][5] == 0.02  # k is the sixth parameter
 
@@ -46,8 +47,10 @@ def test_rows_read_targets_weights_bounds_and_seeds():
         ("id,a1,a2\nr1,1,\n", "a2", "row 'r1': a2 is missing"),
         ("id,a1,a2\nr1,abc,2\n", "a1", "row 'r1': a1 must be a finite number"),
         ("id,a1,a2\nr1,inf,2\n", "a1", "finite number"),
-        ("id,a1,a2,k_min,k_max,preload_min,preload_max\nr1,1,2,1,2,0,1\n", "a1", "exactly one of the two"),
-        ("id,a1\nr1,\n", "a1", "give the target"),
+        ("id,a1,a2,k_min,k_max,preload_min,preload_max\nr1,1,2,1,2,0,1\n", "a1", "give one target"),
+        ("id,a1\nr1,\n", "a1", "give one target"),
+        ("id,coefficients\nr1,73.6 x\n", "coefficients", "finite number"),
+        ("id,a1,a2,extrapolate\nr1,1,2,maybe\n", "extrapolate", "true or false"),
         ("id,k_min,k_max,preload_min,preload_max\nr1,1,2,1,1\n", "stiffness_range.preload_max", "row 'r1'"),
         ("id,a1,a2,w_T,w_I\nr1,1,2,1,0\n", "w_T", "all three weights"),
         ("id,a1,a2,w_T,w_I,w_M\nr1,1,2,0.5,0.3,0.3\n", "weights", "row 'r1'"),
@@ -56,7 +59,7 @@ def test_rows_read_targets_weights_bounds_and_seeds():
 )
 def test_bad_specs_name_the_row_and_the_column(text, key, message):
     with pytest.raises(ConfigError, match=message) as info:
-        parse_spec(text)
+        [row.problem(Problem()) for row in parse_spec(text)]  # value errors of a target show when it is built
     assert info.value.key is not None and info.value.key.startswith(key)
 
 
@@ -75,3 +78,24 @@ def test_every_parameter_has_bound_columns_and_files_are_read(tmp_path):
     with pytest.raises(ConfigError, match="Cannot read") as info:
         read_spec(tmp_path / "missing.csv")
     assert info.value.key == "spec"
+
+
+def test_every_target_kind_of_the_model_and_files_relative_to_the_spec(tmp_path):
+    (tmp_path / "curves").mkdir()
+    (tmp_path / "curves" / "torque.csv").write_text("flexion_rad,torque_nmm\n0,0\n0.5,30\n1,50\n")
+    spec = tmp_path / "spec.csv"
+    spec.write_text(
+        "id,coefficients,stiffness_profile,target_file,workspace,fit,torque_band\n"
+        "cubic,73.6 -35.5 4,,,,minimax,\n"
+        'profile,,"80,-40",,0 0.8 50,,\n'
+        "sampled,,,curves/torque.csv,,,0.5\n"
+    )
+    cubic, profile, sampled = (row.problem(Problem()) for row in read_spec(spec))
+    assert cubic.target == PolynomialTarget((73.6, -35.5, 4.0)) and cubic.fit.norm == "minimax"
+    assert profile.target.stiffness(0.5) == pytest.approx(80 - 40 * 0.5)
+    assert (profile.workspace.start, profile.workspace.stop, profile.workspace.samples) == (0.0, 0.8, 50)
+    assert isinstance(sampled.target, SampledTarget) and sampled.target.torque(0.5) == pytest.approx(30)
+    assert sampled.fit.torque_band == 0.5 and (sampled.workspace.start, sampled.workspace.stop) == (0.0, 1.0)
+    (missing,) = parse_spec("id,target_file\nr1,nowhere.csv\n", root=tmp_path)
+    with pytest.raises(ConfigError, match="row 'r1'"):
+        missing.problem(Problem())
