@@ -125,8 +125,10 @@ class ExecutorSettings:
         if self.backend == "scheduler":
             return f"Dask scheduler at {self.scheduler}"
         if self.backend == "local-cluster":
-            return f"Dask LocalCluster of {self.cluster_workers()} worker processes"
-        return f"local pool of {self.workers or os.cpu_count() or 1} processes"
+            count = self.cluster_workers()
+            return f"Dask LocalCluster of {count} worker process{'es' if count > 1 else ''}"
+        count = self.workers or os.cpu_count() or 1
+        return f"local pool of {count} process{'es' if count > 1 else ''}"
 
     def to_dict(self) -> dict:
         """JSON-ready settings."""

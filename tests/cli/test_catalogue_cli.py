@@ -58,7 +58,7 @@ def test_catalogue_writes_tables_and_row_folders_and_resumes(tmp_path, capsys):
     spec.write_text(SPEC)
     status = main([str(spec), "--config", str(config), "--out", str(out), "--quiet"])
     stdout = capsys.readouterr().out
-    assert status in (0, 1) and "2 computed now" in stdout and "local pool of 1 processes" in stdout
+    assert status in (0, 1) and "2 computed now" in stdout and "local pool of 1 process" in stdout
     with (out / "catalogue.csv").open() as stream:
         table = list(csv.DictReader(stream))
     document = json.loads((out / "catalogue.json").read_text())
