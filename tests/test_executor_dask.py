@@ -82,3 +82,29 @@ def test_an_unreachable_scheduler_is_a_config_error():
 def test_the_worker_processes_are_not_this_one(dask_cluster):
     _, client = dask_cluster
     assert os.getpid() not in client.run(os.getpid).values()
+
+
+def _compiled_libraries(task):
+    """Build the problem's evaluator in the worker; list the libraries in the worker's own cache."""
+    from cfb_pin.model._codegen import cache_dir
+    from cfb_pin.model.evaluator import BatchEvaluator
+    from cfb_pin.model.problem import Problem
+    from cfb_pin.model.target import Workspace
+
+    BatchEvaluator(Problem(workspace=Workspace(0.0, 1.0, task["samples"])), threads=1)
+    return {"cache": str(cache_dir()), "libraries": sorted(p.name for p in cache_dir().glob("*.so"))}
+
+
+@pytest.mark.slow
+def test_workers_compile_into_their_own_cache(tmp_path):
+    """No shared filesystem assumed: a worker whose $CFB_PIN_CACHE is its own compiles there on first use."""
+    distributed = pytest.importorskip("distributed")
+    cache = tmp_path / "worker_cache"
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0", env={"CFB_PIN_CACHE": str(cache)}
+    ) as cluster:
+        (result,) = run_tasks(
+            _compiled_libraries, [{"samples": 17}], ExecutorSettings(scheduler=cluster.scheduler_address)
+        )
+    assert result["cache"] == str(cache) and result["libraries"], result
+    assert all((cache / name).exists() for name in result["libraries"])

@@ -15,7 +15,7 @@ __all__ = ["add_executor_options", "executor_from_args"]
 def add_executor_options(parser: argparse.ArgumentParser) -> None:
     """Add ``--workers``, ``--cluster``, ``--scheduler`` and ``--retries`` (same keys as the TOML ``[executor]``)."""
     group = parser.add_argument_group(
-        "where the batch tasks run (results do not depend on it; TOML table [executor]; docs/cluster.md)"
+        "where the batch tasks run (results do not depend on it; TOML table [executor]; docs/guide/cluster.md)"
     )
     group.add_argument("--workers", type=int, metavar="N", help="local pool processes [default: one per core]")
     where = group.add_mutually_exclusive_group()
