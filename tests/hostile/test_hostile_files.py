@@ -123,6 +123,7 @@ def test_a_scan_entry_missing_metrics(tmp_path, capsys, results_folder):
 
 
 def test_a_damaged_scan_record_is_recomputed_on_resume(tmp_path):
+    from cfb_pin.executor import ExecutorSettings
     from cfb_pin.model.problem import Problem
     from cfb_pin.model.target import Workspace
     from cfb_pin.optim.ga import GASettings
@@ -133,7 +134,8 @@ def test_a_damaged_scan_record_is_recomputed_on_resume(tmp_path):
     kwargs = dict(
         ga_settings=GASettings(population=8, generations=3, stall_generations=3),
         polish_settings=PolishSettings(enabled=False),
-        scan_settings=ScanSettings(step=0.5, max_inertia=0.0, max_mass=0.5, workers=1, torque_only=False),
+        scan_settings=ScanSettings(step=0.5, max_inertia=0.0, max_mass=0.5, torque_only=False),
+        executor=ExecutorSettings(workers=1),
         seed=0,
     )
     first = run_scan(problem, tmp_path, **kwargs)
