@@ -1,0 +1,324 @@
+"""Monte-Carlo of as-built parts through the batch evaluator, in seeded chunks run by the executor (MODEL.md s. 14)."""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..errors import ConfigError
+from ..executor import run_tasks
+from ..model._codegen import compile_function
+from ..model.design import N_PARAMETERS, PARAMETER_NAMES
+from ..model.evaluator import BatchEvaluator
+from ..model.objective import LEAN_SAMPLE_OUTPUTS, design_metrics
+from ..model.problem import PROBLEM_PARAMETER_NAMES, Problem
+from .scenarios import as_built, nominal_free_length, unit_draws
+from .tolerances import ToleranceSpec
+
+__all__ = [
+    "WORKING_MARGINS",
+    "DEFAULT_MAX_TORQUE_RMSE",
+    "MonteCarloSettings",
+    "ScenarioBatch",
+    "evaluate_scenarios",
+    "MonteCarloResult",
+    "run_monte_carlo",
+]
+
+#: Margins a built part must satisfy to work: it assembles, stays crossed and keeps both transmission
+#: sines >= sin 20 deg over the workspace. The l0 band, link order and gear rules are design rules.
+WORKING_MARGINS = (
+    "installation_closure",
+    "installation_crossed",
+    "closure",
+    "crossed",
+    "dead_point_input",
+    "dead_point_coupler",
+)
+#: Default limit of the torque RMSE against the nominal target for a sample to count in the yield, N mm.
+DEFAULT_MAX_TORQUE_RMSE = 1.0
+_TORQUE_ROW = LEAN_SAMPLE_OUTPUTS.index("torque")
+
+
+def _check_int(key, value, low):
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise ConfigError(f"{key} must be an integer >= {low}, got {value!r}", key=key, value=value)
+    return int(value)
+
+
+@dataclass(frozen=True)
+class MonteCarloSettings:
+    """How many as-built samples, how they are drawn and judged.
+
+    Attributes:
+        samples: Number of as-built samples.
+        seed: Base seed; chunk c draws from SeedSequence(seed, spawn_key=(stream, c)).
+        chunk: Samples per executor task (part of the definition of the sample: keep it to reproduce).
+        max_torque_rmse: A working sample counts in the yield when E_T <= this, N mm.
+        curves: Keep the torque curves (N values per sample, for the band and the per-sample sigma).
+    """
+
+    samples: int = 20_000
+    seed: int = 0
+    chunk: int = 4096
+    max_torque_rmse: float = DEFAULT_MAX_TORQUE_RMSE
+    curves: bool = True
+
+    def __post_init__(self):
+        object.__setattr__(self, "samples", _check_int("samples", self.samples, 1))
+        object.__setattr__(self, "seed", _check_int("seed", self.seed, 0))
+        object.__setattr__(self, "chunk", _check_int("chunk", self.chunk, 1))
+        limit = self.max_torque_rmse
+        if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not math.isfinite(limit) or limit < 0:
+            raise ConfigError(
+                f"max_torque_rmse must be a finite number >= 0 (N mm), got {limit!r}",
+                key="max_torque_rmse",
+                value=limit,
+            )
+        object.__setattr__(self, "max_torque_rmse", float(limit))
+
+    def chunks(self) -> list[tuple[int, int]]:
+        """(chunk index, size) of every chunk."""
+        full, rest = divmod(self.samples, self.chunk)
+        return [(c, self.chunk) for c in range(full)] + ([(full, rest)] if rest else [])
+
+
+@functools.lru_cache(maxsize=8)
+def _evaluator(problem: Problem) -> BatchEvaluator:
+    return BatchEvaluator(problem, threads=1)
+
+
+@functools.lru_cache(maxsize=8)
+def _curve_function(problem: Problem):
+    """Compiled (or VM) tau_B at the workspace samples of (x, params, free_length_offset), N mm."""
+    x = ca.SX.sym("x", N_PARAMETERS)
+    params = ca.SX.sym("params", len(PROBLEM_PARAMETER_NAMES))
+    offset = ca.SX.sym("free_length_offset")
+    _, _, per_sample = design_metrics(
+        x, ca.DM.zeros(3), params, problem.workspace.flexions(), free_length_offset=offset
+    )
+    samples = problem.workspace.samples
+    name = f"cfb_asbuilt_torque_{samples}_{abs(hash(problem.workspace)) % 10**8}"
+    function = ca.Function(name, [x, params, offset], [per_sample[_TORQUE_ROW, :]])
+    return function, compile_function(function)
+
+
+def torque_curves(problem: Problem, rows: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """tau_B (n, N) of as-built rows (n, 11) with free-length offsets (n,), N mm."""
+    function, compiled = _curve_function(problem)
+    rows = np.ascontiguousarray(rows, dtype=float)
+    n = rows.shape[0]
+    out = np.empty((n, problem.workspace.samples))
+    if n == 0:
+        return out
+    if compiled is None:
+        return np.asarray(function.map(n)(rows.T, problem.parameters(), offsets.reshape(1, -1))).reshape(n, -1)
+    compiled.batch(
+        [rows, np.ascontiguousarray(problem.parameters()), np.ascontiguousarray(offsets.reshape(n, 1))], [out]
+    )
+    return out
+
+
+@dataclass(frozen=True)
+class ScenarioBatch:
+    """Model outputs of a batch of as-built samples (one row each).
+
+    Attributes:
+        x: As-built parameters (n, 11), units of the design vector.
+        free_length_offset: delta (n,), mm.
+        E_T: Torque RMSE against the nominal target (n,), N mm.
+        M: Mass (n,), g.
+        works: Assembles, stays crossed, transmission angle kept (n,) bool.
+        max_error: max_j |tau_B - tau_ref| (n,), N mm (NaN without curves).
+        torque: tau_B (n, N), N mm, or None.
+    """
+
+    x: np.ndarray
+    free_length_offset: np.ndarray
+    E_T: np.ndarray
+    M: np.ndarray
+    works: np.ndarray
+    max_error: np.ndarray
+    torque: np.ndarray | None
+
+
+def evaluate_scenarios(
+    problem: Problem, x_nominal, spec: ToleranceSpec, unit, *, curves: bool = False
+) -> ScenarioBatch:
+    """Evaluate the as-built parts of unit deviations (n, 12) of ``x_nominal`` under ``spec``."""
+    rows, offsets = as_built(x_nominal, spec, unit)
+    result = _evaluator(problem).evaluate(rows, free_length_offsets=offsets, check_bounds=False)
+    works = np.all(np.column_stack([result[name] for name in WORKING_MARGINS]) <= 0, axis=1)
+    torque = torque_curves(problem, rows, offsets) if curves else None
+    if torque is None:
+        max_error = np.full(rows.shape[0], np.nan)
+    else:
+        max_error = np.max(np.abs(torque - problem.target.torque(problem.workspace.flexions())), axis=1)
+    return ScenarioBatch(rows, offsets, result["E_T"].copy(), result["M"].copy(), works, max_error, torque)
+
+
+def monte_carlo_chunk(task: dict) -> dict:
+    """Executor task: one chunk of the Monte-Carlo sample (plain data in, arrays out)."""
+    spec = ToleranceSpec(tuple(task["half_widths"]), task["distribution"])
+    unit = unit_draws(spec.distribution, task["size"], task["seed"], task["chunk"], task.get("stream", "monte_carlo"))
+    batch = evaluate_scenarios(task["problem"], np.array(task["design"]), spec, unit, curves=task["curves"])
+    return {
+        "chunk": task["chunk"],
+        "unit": unit,
+        "x": batch.x,
+        "free_length_offset": batch.free_length_offset,
+        "E_T": batch.E_T,
+        "M": batch.M,
+        "works": batch.works,
+        "max_error": batch.max_error,
+        "torque": batch.torque,
+    }
+
+
+def statistics(values: np.ndarray) -> dict:
+    """``{mean, p50, p95}`` of ``values`` (NaN when empty)."""
+    values = np.asarray(values, dtype=float)
+    if values.size == 0:
+        return {"mean": math.nan, "p50": math.nan, "p95": math.nan}
+    return {
+        "mean": float(np.mean(values)),
+        "p50": float(np.percentile(values, 50)),
+        "p95": float(np.percentile(values, 95)),
+    }
+
+
+@dataclass(frozen=True)
+class MonteCarloResult:
+    """All as-built samples of one design under one spec (rows in sample order).
+
+    Attributes:
+        design: Nominal design (11,).
+        spec: The tolerance spec.
+        settings: Sample size, seed, chunking and yield limit.
+        unit: Unit deviations (n, 12), columns TOLERANCE_NAMES.
+        x: As-built parameters (n, 11).
+        free_length_offset: delta (n,), mm.
+        E_T: Torque RMSE against the nominal target (n,), N mm.
+        M: Mass (n,), g.
+        works: (n,) bool.
+        max_error: max |tau_B - tau_ref| (n,), N mm (NaN without curves).
+        torque: tau_B (n, N), N mm, or None.
+        flexion: Workspace samples (N,), rad.
+    """
+
+    design: np.ndarray
+    spec: ToleranceSpec
+    settings: MonteCarloSettings
+    unit: np.ndarray
+    x: np.ndarray
+    free_length_offset: np.ndarray
+    E_T: np.ndarray
+    M: np.ndarray
+    works: np.ndarray
+    max_error: np.ndarray
+    torque: np.ndarray | None
+    flexion: np.ndarray
+
+    @property
+    def good(self) -> np.ndarray:
+        """Samples in the yield: working and E_T <= the limit."""
+        return self.works & (self.E_T <= self.settings.max_torque_rmse)
+
+    @property
+    def yield_(self) -> float:
+        """Share of samples that work with E_T <= the limit."""
+        return float(np.mean(self.good))
+
+    @property
+    def works_share(self) -> float:
+        """Share of samples that work."""
+        return float(np.mean(self.works))
+
+    def worst_working(self) -> int | None:
+        """Index of the working sample with the largest E_T (None if none works)."""
+        if not self.works.any():
+            return None
+        return int(np.flatnonzero(self.works)[np.argmax(self.E_T[self.works])])
+
+    def sample(self, index: int) -> dict:
+        """One sample's as-built parameters, free length and results (JSON-ready)."""
+        free = nominal_free_length(self.design) + self.spec.half_widths[-1] * self.unit[index, -1]
+        return {
+            "index": int(index),
+            "parameters": dict(zip(PARAMETER_NAMES, self.x[index].tolist())),
+            "free_length": float(free),
+            "free_length_offset": float(self.free_length_offset[index]),
+            "E_T": float(self.E_T[index]),
+            "max_error": float(self.max_error[index]),
+            "M": float(self.M[index]),
+            "works": bool(self.works[index]),
+        }
+
+    def summary(self) -> dict:
+        """Yield, works, sample count and the statistics over the working samples."""
+        w = self.works
+        return {
+            "yield": self.yield_,
+            "works": self.works_share,
+            "samples": int(self.E_T.size),
+            "torque_rmse": statistics(self.E_T[w]),
+            "max_error": statistics(self.max_error[w]),
+            "mass": statistics(self.M[w]),
+        }
+
+
+def _tasks(problem, design, spec, settings, stream="monte_carlo"):
+    return [
+        {
+            "problem": problem,
+            "design": [float(v) for v in design],
+            "half_widths": list(spec.half_widths),
+            "distribution": spec.distribution,
+            "seed": settings.seed,
+            "chunk": c,
+            "size": size,
+            "stream": stream,
+            "curves": settings.curves,
+        }
+        for c, size in settings.chunks()
+    ]
+
+
+def _gather(results: list) -> dict:
+    for result in results:
+        if not isinstance(result, dict):  # a TaskFailure
+            raise RuntimeError(f"a Monte-Carlo chunk failed: {result.error}\n{result.details}")
+    keys = ("unit", "x", "free_length_offset", "E_T", "M", "works", "max_error")
+    out = {k: np.concatenate([r[k] for r in results]) for k in keys}
+    out["torque"] = np.vstack([r["torque"] for r in results]) if results[0]["torque"] is not None else None
+    return out
+
+
+def run_monte_carlo(
+    design,
+    spec: ToleranceSpec,
+    problem: Problem | None = None,
+    settings: MonteCarloSettings | None = None,
+    executor=None,
+) -> MonteCarloResult:
+    """Draw and evaluate ``settings.samples`` as-built parts of ``design`` (Design or (11,)).
+
+    Args:
+        design: The nominal design.
+        spec: Tolerances.
+        problem: Target, workspace and material (default: the paper problem); E_T is against its target.
+        settings: Sample size, seed, chunk size, yield limit.
+        executor: :class:`~cfb_pin.executor.ExecutorSettings` (default: in this process).
+    """
+    from ..executor import ExecutorSettings
+
+    problem = Problem() if problem is None else problem
+    settings = MonteCarloSettings() if settings is None else settings
+    x = np.asarray(design.to_array() if hasattr(design, "to_array") else design, dtype=float)
+    executor = ExecutorSettings(workers=1) if executor is None else executor
+    data = _gather(run_tasks(monte_carlo_chunk, _tasks(problem, x, spec, settings), executor))
+    return MonteCarloResult(design=x, spec=spec, settings=settings, flexion=problem.workspace.flexions(), **data)

@@ -1,0 +1,143 @@
+"""Command line: as-built tolerance analysis of a design -> tolerance.json, the worst part's URDF and figures.
+
+Run ``python -m cfb_pin.tolerance table2 --out results/tolerance`` (or a design/results JSON). It draws
+as-built parts under the tolerance spec (MODEL.md s. 14; ``--tolerances FILE.toml`` overrides the
+default), reports yield and spreads, Sobol' indices, the linear propagation, the allocation and the
+spring-rate bound, sweeps the worst working part in Pinocchio and writes figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..asbuilt.analysis import AnalysisSettings, analyze
+from ..asbuilt.monte_carlo import MonteCarloSettings
+from ..asbuilt.tolerances import DEFAULT_TOLERANCES, DISTRIBUTIONS, ToleranceSpec, load_tolerances
+from ..description.urdf import branch_urdf
+from ..errors import CfbPinError
+from ..executor import ExecutorSettings
+from ..io.atomic import write_json_atomic, write_text_atomic
+from ..io.design_file import load_design
+from ..model.design import Design
+from ..model.problem import Problem
+from ..validation.checks import quasi_static_sweep
+
+__all__ = ["JSON_FILE", "WORST_URDF", "build_parser", "main", "multibody_check", "format_summary"]
+
+JSON_FILE = "tolerance.json"
+WORST_URDF = "worst_sample.urdf"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (every option states its unit)."""
+    parser = argparse.ArgumentParser(
+        prog="python -m cfb_pin.tolerance",
+        description="As built, not as drawn: Monte-Carlo yield, spreads, Sobol' indices, linear propagation "
+        "and tolerance allocation of a CFB-CTE design (MODEL.md section 14).",
+    )
+    parser.add_argument("design", help="design preset (table2) or a design/results JSON file")
+    parser.add_argument("--tolerances", metavar="FILE.toml", help="tolerance spec (default: MODEL.md s. 14)")
+    parser.add_argument("--samples", type=int, default=20_000, help="Monte-Carlo samples (default 20000)")
+    parser.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    parser.add_argument("--distribution", choices=DISTRIBUTIONS, help="overrides the file's (default normal)")
+    parser.add_argument("--max-torque-rmse", type=float, default=1.0, help="yield limit on E_T, N mm (default 1.0)")
+    parser.add_argument("--target-yield", type=float, default=0.95, help="allocation target (default 0.95)")
+    parser.add_argument("--sobol-samples", type=int, default=4096, help="Sobol' base sample N (default 4096)")
+    parser.add_argument(
+        "--allocation-samples", type=int, default=4096, help="common random numbers of the allocation (default 4096)"
+    )
+    parser.add_argument("--no-allocation", action="store_true", help="skip the allocation")
+    parser.add_argument("--workers", type=int, default=1, help="executor processes (default 1)")
+    parser.add_argument("--out", default="results/tolerance", help="output folder (default results/tolerance)")
+    parser.add_argument("--no-figures", action="store_true", help="write tolerance.json only")
+    return parser
+
+
+def multibody_check(worst: dict, problem: Problem) -> dict:
+    """Sweep the worst working sample, exported as built, in Pinocchio against its analytic torque."""
+    design = Design.from_dict(worst["parameters"])
+    report = quasi_static_sweep(
+        design, problem.workspace, problem.target, free_length_offset=worst["free_length_offset"]
+    )
+    scale = float(max(abs(report.analytic_torque).max(), 1e-300))
+    return {
+        "max_difference_nmm": report.max_difference,
+        "max_relative_difference": report.max_difference / scale,
+        "max_loop_gap_m": float(report.loop_gap.max()),
+        "samples": int(report.flexion.size),
+    }
+
+
+def format_summary(document: dict) -> str:
+    """A few lines for the terminal."""
+    rmse, bound = document["torque_rmse"], document["spring_rate_bound"]
+    lines = [
+        f"{document['samples']} as-built samples: works {document['works']:.4f}, yield {document['yield']:.4f} "
+        f"(E_T <= {document['max_torque_rmse']:g} N mm)",
+        f"E_T over working samples: mean {rmse['mean']:.4g}, p50 {rmse['p50']:.4g}, p95 {rmse['p95']:.4g} N mm",
+        f"spring-rate bound: with k +-{100 * bound['k_half_width']:.3g} % no design exceeds a yield of "
+        f"{bound['yield_bound']:.4f}; {100 * document['target_yield']:.3g} % needs k within "
+        f"+-{100 * bound['k_half_width_for_target']:.3g} %",
+    ]
+    sobol = sorted(document["sobol"].items(), key=lambda item: -item[1]["total"])[:3]
+    lines.append("Sobol total indices of E_T: " + ", ".join(f"{n} {v['total']:.3f}" for n, v in sobol))
+    allocated = {n: v for n, v in document["allocation"].items() if v is not None}
+    if document["allocation"]:
+        lines.append(
+            "allocation (largest half-width at the target yield, others at spec): "
+            + (", ".join(f"{n} {v:.4g}" for n, v in allocated.items()) or "none reaches it")
+        )
+    check = document.get("multibody_check")
+    if check:
+        lines.append(
+            f"worst working sample swept in Pinocchio: max |tau_mb - tau_B| / max|tau_B| = "
+            f"{check['max_relative_difference']:.2g}"
+        )
+    return "\n".join(lines)
+
+
+def _spec(args) -> ToleranceSpec:
+    spec = DEFAULT_TOLERANCES if args.tolerances is None else load_tolerances(args.tolerances)
+    return spec if args.distribution is None else ToleranceSpec(spec.half_widths, args.distribution)
+
+
+def main(argv=None) -> int:
+    """Entry point; returns the process exit code (0 success, 2 bad input)."""
+    args = build_parser().parse_args(argv)
+    try:
+        design = load_design(args.design)
+        spec = _spec(args)
+        problem = Problem()
+        settings = AnalysisSettings(
+            monte_carlo=MonteCarloSettings(samples=args.samples, seed=args.seed, max_torque_rmse=args.max_torque_rmse),
+            target_yield=args.target_yield,
+            sobol_samples=args.sobol_samples,
+            allocation_samples=args.allocation_samples,
+            allocate=not args.no_allocation,
+        )
+        analysis = analyze(design, spec, problem, settings, ExecutorSettings(workers=args.workers))
+    except CfbPinError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    document = analysis.to_dict()
+    written = []
+    worst = document["worst_sample"]
+    if worst is not None:
+        document["multibody_check"] = multibody_check(worst, problem)
+        urdf = branch_urdf(Design.from_dict(worst["parameters"]), free_length_offset=worst["free_length_offset"])
+        written.append(write_text_atomic(out / WORST_URDF, urdf))
+    written.insert(0, write_json_atomic(out / JSON_FILE, document))
+    if not args.no_figures:
+        from ..plots.tolerance import save_tolerance_figures
+
+        written += save_tolerance_figures(document, out)
+    print(format_summary(document))
+    print("wrote " + ", ".join(str(p) for p in written), file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
