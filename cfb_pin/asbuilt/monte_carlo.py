@@ -12,7 +12,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..executor import run_tasks
 from ..model._codegen import compile_function
-from ..model.design import N_PARAMETERS, PARAMETER_NAMES
+from ..model.design import N_PARAMETERS, PARAMETER_DOMAINS, PARAMETER_NAMES
 from ..model.evaluator import BatchEvaluator
 from ..model.objective import LEAN_SAMPLE_OUTPUTS, design_metrics
 from ..model.problem import PROBLEM_PARAMETER_NAMES, Problem
@@ -24,6 +24,7 @@ __all__ = [
     "DEFAULT_MAX_TORQUE_RMSE",
     "MonteCarloSettings",
     "ScenarioBatch",
+    "physical_rows",
     "evaluate_scenarios",
     "MonteCarloResult",
     "run_monte_carlo",
@@ -146,19 +147,38 @@ class ScenarioBatch:
     torque: np.ndarray | None
 
 
+def physical_rows(rows: np.ndarray) -> np.ndarray:
+    """(n,) bool: every parameter inside its physical domain (a negative thickness is no part at all)."""
+    return np.all(
+        np.column_stack([PARAMETER_DOMAINS[name].contains(rows[:, i]) for i, name in enumerate(PARAMETER_NAMES)]),
+        axis=1,
+    )
+
+
 def evaluate_scenarios(
     problem: Problem, x_nominal, spec: ToleranceSpec, unit, *, curves: bool = False
 ) -> ScenarioBatch:
-    """Evaluate the as-built parts of unit deviations (n, 12) of ``x_nominal`` under ``spec``."""
+    """Evaluate the as-built parts of unit deviations (n, 12) of ``x_nominal`` under ``spec``.
+
+    A deviation that leaves a parameter's physical domain (only possible with huge half-widths) gives
+    no part: it does not work and its E_T, mass and torque are NaN.
+    """
     rows, offsets = as_built(x_nominal, spec, unit)
-    result = _evaluator(problem).evaluate(rows, free_length_offsets=offsets, check_bounds=False)
-    works = np.all(np.column_stack([result[name] for name in WORKING_MARGINS]) <= 0, axis=1)
-    torque = torque_curves(problem, rows, offsets) if curves else None
+    n = rows.shape[0]
+    real = physical_rows(rows)
+    E_T, mass, works = np.full(n, np.nan), np.full(n, np.nan), np.zeros(n, dtype=bool)
+    torque = np.full((n, problem.workspace.samples), np.nan) if curves else None
+    if real.any():
+        result = _evaluator(problem).evaluate(rows[real], free_length_offsets=offsets[real], check_bounds=False)
+        works[real] = np.all(np.column_stack([result[name] for name in WORKING_MARGINS]) <= 0, axis=1)
+        E_T[real], mass[real] = result["E_T"], result["M"]
+        if curves:
+            torque[real] = torque_curves(problem, rows[real], offsets[real])
     if torque is None:
-        max_error = np.full(rows.shape[0], np.nan)
+        max_error = np.full(n, np.nan)
     else:
         max_error = np.max(np.abs(torque - problem.target.torque(problem.workspace.flexions())), axis=1)
-    return ScenarioBatch(rows, offsets, result["E_T"].copy(), result["M"].copy(), works, max_error, torque)
+    return ScenarioBatch(rows, offsets, E_T, mass, works, max_error, torque)
 
 
 def monte_carlo_chunk(task: dict) -> dict:

@@ -74,3 +74,13 @@ def test_uniform_draws_stay_inside_the_half_widths():
 def test_bad_settings_are_refused(bad):
     with pytest.raises(ConfigError):
         MonteCarloSettings(**bad)
+
+
+def test_a_deviation_outside_the_physical_domain_is_no_part(small_problem):
+    from cfb_pin.asbuilt.monte_carlo import evaluate_scenarios
+
+    unit = np.zeros((2, len(TOLERANCE_NAMES)))
+    unit[1, TOLERANCE_NAMES.index("t")] = -1.0
+    batch = evaluate_scenarios(small_problem, TABLE_II.to_array(), EXACT.replace("t", 4.0), unit, curves=True)
+    assert batch.works.tolist() == [True, False]
+    assert np.isnan(batch.E_T[1]) and np.isnan(batch.torque[1]).all() and np.isfinite(batch.E_T[0])
