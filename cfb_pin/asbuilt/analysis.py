@@ -104,7 +104,7 @@ class ToleranceAnalysis:
             "p50": p50.tolist(),
             "p95": p95.tolist(),
             "nominal": self.first_order.torque.tolist(),
-            "target": self.problem.target.torque(mc.flexion).tolist(),
+            "target": self.problem.reference().tolist(),
         }
 
     def to_dict(self) -> dict:

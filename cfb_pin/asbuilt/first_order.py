@@ -20,7 +20,7 @@ __all__ = ["FirstOrder", "first_order"]
 
 @functools.lru_cache(maxsize=8)
 def _jacobian_function(workspace: Workspace) -> ca.Function:
-    """(x_nominal, params) -> (values, d values / d deviation) at zero deviation.
+    """(x_nominal, params, reference) -> (values, d values / d deviation) at zero deviation.
 
     values = [E_T, M, tau_B at the N samples]; the deviation is the 12-vector of TOLERANCE_NAMES in
     their units (k relative).
@@ -29,12 +29,15 @@ def _jacobian_function(workspace: Workspace) -> ca.Function:
     params = ca.SX.sym("params", len(PROBLEM_PARAMETER_NAMES))
     deviation = ca.SX.sym("deviation", len(TOLERANCE_NAMES))
     x, delta = as_built_function()(nominal, ca.DM.ones(len(TOLERANCE_NAMES)), deviation)
-    metrics, _, per_sample = design_metrics(x, ca.DM.zeros(3), params, workspace.flexions(), free_length_offset=delta)
+    reference = ca.SX.sym("reference", workspace.samples)
+    metrics, _, per_sample = design_metrics(
+        x, ca.DM.zeros(3), params, reference, workspace.flexions(), free_length_offset=delta
+    )
     rmse = metrics[METRIC_NAMES.index("E_T")]
     values = ca.vertcat(rmse, metrics[METRIC_NAMES.index("M")], per_sample[LEAN_SAMPLE_OUTPUTS.index("torque"), :].T)
     zero = ca.DM.zeros(deviation.shape)
     outputs = [ca.substitute(v, deviation, zero) for v in (values, ca.jacobian(values, deviation))]
-    return ca.Function("cfb_asbuilt_jacobian", [nominal, params], outputs)
+    return ca.Function("cfb_asbuilt_jacobian", [nominal, params, reference], outputs)
 
 
 @dataclass(frozen=True)
@@ -90,13 +93,14 @@ def first_order(design, spec: ToleranceSpec, problem: Problem | None = None, *, 
     """
     problem = Problem() if problem is None else problem
     x = np.asarray(design.to_array() if hasattr(design, "to_array") else design, dtype=float)
-    values, jacobian = (np.asarray(v) for v in _jacobian_function(problem.workspace)(x, problem.parameters()))
+    function = _jacobian_function(problem.workspace)
+    values, jacobian = (np.asarray(v) for v in function(x, problem.parameters(), problem.reference()))
     values = values.ravel()
     sigmas = spec.standard_deviations()
     spread = np.sqrt(np.sum((jacobian * sigmas) ** 2, axis=1))
     unit = unit_draws(spec.distribution, 20_000, seed) if unit is None else np.asarray(unit, dtype=float)
     torque, torque_jacobian = values[2:], jacobian[2:]
-    error = torque - problem.target.torque(problem.workspace.flexions())
+    error = torque - problem.reference()
     linear = np.sqrt(np.mean((error + (unit * np.array(spec.half_widths)) @ torque_jacobian.T) ** 2, axis=1))
     return FirstOrder(
         names=TOLERANCE_NAMES,

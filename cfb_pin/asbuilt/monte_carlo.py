@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import hashlib
 import math
 from dataclasses import dataclass
 
@@ -16,6 +17,7 @@ from ..model.design import N_PARAMETERS, PARAMETER_DOMAINS, PARAMETER_NAMES
 from ..model.evaluator import BatchEvaluator
 from ..model.objective import LEAN_SAMPLE_OUTPUTS, design_metrics
 from ..model.problem import PROBLEM_PARAMETER_NAMES, Problem
+from ..model.target import Workspace
 from .scenarios import as_built, nominal_free_length, unit_draws
 from .tolerances import ToleranceSpec
 
@@ -94,23 +96,23 @@ def _evaluator(problem: Problem) -> BatchEvaluator:
 
 
 @functools.lru_cache(maxsize=8)
-def _curve_function(problem: Problem):
+def _curve_function(workspace: Workspace):
     """Compiled (or VM) tau_B at the workspace samples of (x, params, free_length_offset), N mm."""
     x = ca.SX.sym("x", N_PARAMETERS)
     params = ca.SX.sym("params", len(PROBLEM_PARAMETER_NAMES))
     offset = ca.SX.sym("free_length_offset")
+    # the torque does not depend on the target: any reference gives the same rows
     _, _, per_sample = design_metrics(
-        x, ca.DM.zeros(3), params, problem.workspace.flexions(), free_length_offset=offset
+        x, ca.DM.zeros(3), params, ca.DM.ones(workspace.samples), workspace.flexions(), free_length_offset=offset
     )
-    samples = problem.workspace.samples
-    name = f"cfb_asbuilt_torque_{samples}_{abs(hash(problem.workspace)) % 10**8}"
-    function = ca.Function(name, [x, params, offset], [per_sample[_TORQUE_ROW, :]])
+    tag = hashlib.sha1(repr(workspace).encode()).hexdigest()[:8]
+    function = ca.Function(f"cfb_asbuilt_torque_{tag}", [x, params, offset], [per_sample[_TORQUE_ROW, :]])
     return function, compile_function(function)
 
 
 def torque_curves(problem: Problem, rows: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     """tau_B (n, N) of as-built rows (n, 11) with free-length offsets (n,), N mm."""
-    function, compiled = _curve_function(problem)
+    function, compiled = _curve_function(problem.workspace)
     rows = np.ascontiguousarray(rows, dtype=float)
     n = rows.shape[0]
     out = np.empty((n, problem.workspace.samples))
@@ -134,7 +136,7 @@ class ScenarioBatch:
         E_T: Torque RMSE against the nominal target (n,), N mm.
         M: Mass (n,), g.
         works: Assembles, stays crossed, transmission angle kept (n,) bool.
-        max_error: max_j |tau_B - tau_ref| (n,), N mm (NaN without curves).
+        max_error: max_j |tau_B - tau_ref| (n,), N mm .
         torque: tau_B (n, N), N mm, or None.
     """
 
@@ -166,18 +168,15 @@ def evaluate_scenarios(
     rows, offsets = as_built(x_nominal, spec, unit)
     n = rows.shape[0]
     real = physical_rows(rows)
-    E_T, mass, works = np.full(n, np.nan), np.full(n, np.nan), np.zeros(n, dtype=bool)
+    E_T, mass, max_error = (np.full(n, np.nan) for _ in range(3))
+    works = np.zeros(n, dtype=bool)
     torque = np.full((n, problem.workspace.samples), np.nan) if curves else None
     if real.any():
         result = _evaluator(problem).evaluate(rows[real], free_length_offsets=offsets[real], check_bounds=False)
         works[real] = np.all(np.column_stack([result[name] for name in WORKING_MARGINS]) <= 0, axis=1)
-        E_T[real], mass[real] = result["E_T"], result["M"]
+        E_T[real], mass[real], max_error[real] = result["E_T"], result["M"], result["max_torque_error"]
         if curves:
             torque[real] = torque_curves(problem, rows[real], offsets[real])
-    if torque is None:
-        max_error = np.full(n, np.nan)
-    else:
-        max_error = np.max(np.abs(torque - problem.target.torque(problem.workspace.flexions())), axis=1)
     return ScenarioBatch(rows, offsets, E_T, mass, works, max_error, torque)
 
 
@@ -225,7 +224,7 @@ class MonteCarloResult:
         E_T: Torque RMSE against the nominal target (n,), N mm.
         M: Mass (n,), g.
         works: (n,) bool.
-        max_error: max |tau_B - tau_ref| (n,), N mm (NaN without curves).
+        max_error: max |tau_B - tau_ref| (n,), N mm .
         torque: tau_B (n, N), N mm, or None.
         flexion: Workspace samples (N,), rad.
     """

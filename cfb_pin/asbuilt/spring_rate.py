@@ -98,7 +98,7 @@ def spring_rate_bound(
 ) -> SpringRateBound:
     """The spring-rate yield bound of ``spec`` on ``problem``'s target and workspace."""
     problem = Problem() if problem is None else problem
-    rms = float(np.sqrt(np.mean(problem.target.torque(problem.workspace.flexions()) ** 2)))
+    rms = float(np.sqrt(np.mean(problem.reference() ** 2)))
     e = max_torque_rmse / rms
     h = spec.half_width("k")
     return SpringRateBound(

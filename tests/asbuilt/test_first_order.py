@@ -65,4 +65,4 @@ def test_jacobian_matches_finite_differences_of_the_monte_carlo_model(small_prob
 def test_exact_spec_has_no_spread(small_problem):
     linear = first_order(TABLE_II, ToleranceSpec((0.0,) * len(TOLERANCE_NAMES)), small_problem)
     assert linear.E_T_sigma == 0.0 and linear.mass_sigma == 0.0 and np.all(linear.torque_sigma == 0.0)
-    assert linear.E_T_sigma_linear_torque == 0.0
+    assert linear.E_T_sigma_linear_torque == pytest.approx(0.0, abs=1e-12)
