@@ -21,7 +21,11 @@ __all__ = ["build_parser", "main"]
 #: GA checkpoint of a single run inside --out (every 100 generations; removed when the GA ends). Plain data
 #: (numpy arrays and JSON): nothing from a results folder is ever unpickled.
 CHECKPOINT_FILE = "ga_checkpoint.npz"
-DEFAULT_OUT = {"single": Path("results") / "optimize", "scan": Path("results") / "scan"}
+DEFAULT_OUT = {
+    "single": Path("results") / "optimize",
+    "scan": Path("results") / "scan",
+    "robust": Path("results") / "robust",
+}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -154,6 +158,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--no-polish", action="store_true", help="skip IPOPT (GA only)")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    from .robust import add_arguments
+
+    add_arguments(parser)
     return parser
 
 
@@ -453,6 +460,10 @@ def main(argv=None) -> int:
         if args.actuator_spec is not None:
             config, spec = _apply_spec(args, config)
         out = args.out if args.out is not None else DEFAULT_OUT["scan" if args.scan else "single"]
+        if args.robust:
+            from .robust import run
+
+            return run(config, args, args.out if args.out is not None else DEFAULT_OUT["robust"], progress)
         kind = "scan" if args.scan else "single"
         with OutputFolder(out, "python -m cfb_pin.optimize" + (" --scan" if args.scan else "")) as folder:
             from ..io.results import check_folder_kind

@@ -154,11 +154,12 @@ class DesignProblem(PymooProblem):
 
     def __init__(self, problem: Problem, evaluator: BatchEvaluator | None = None, weights=None):
         lower, upper = problem.bounds.as_arrays()
-        super().__init__(
-            n_var=len(PARAMETER_NAMES), n_obj=1, n_ieq_constr=len(CONSTRAINT_NAMES), xl=lower, xu=upper, vtype=float
-        )
+        evaluator = evaluator if evaluator is not None else BatchEvaluator(problem, threads=1)
+        # an evaluator with extra constraint columns (the robust one's yield) says how many it has
+        constraints = getattr(evaluator, "margin_count", len(CONSTRAINT_NAMES))
+        super().__init__(n_var=len(PARAMETER_NAMES), n_obj=1, n_ieq_constr=constraints, xl=lower, xu=upper, vtype=float)
         self.design_problem = problem
-        self.evaluator = evaluator if evaluator is not None else BatchEvaluator(problem, threads=1)
+        self.evaluator = evaluator
         self.weights = problem.weights_for(weights).as_tuple()
         self._weights = np.array(self.weights)
 

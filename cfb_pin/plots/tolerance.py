@@ -14,6 +14,7 @@ __all__ = [
     "draw_sobol",
     "plot_tolerance_summary",
     "save_tolerance_figures",
+    "plot_robust_comparison",
 ]
 
 
@@ -72,3 +73,17 @@ def plot_tolerance_summary(document: dict):
 def save_tolerance_figures(document: dict, folder) -> list[Path]:
     """``tolerance.png/pdf`` (three panels) in ``folder``; returns the paths."""
     return save_figure(plot_tolerance_summary(document), Path(folder) / "tolerance")
+
+
+def plot_robust_comparison(comparison: dict, max_torque_rmse: float = 1.0):
+    """As-built E_T histograms of several designs (``compare_as_built`` output) with the yield limit."""
+    figure, axes = new_figure(figsize=(5.5, 3.4))
+    for i, (name, record) in enumerate(comparison.items()):
+        histogram = record["histogram"]
+        label = f"{name}: yield {100 * record['yield']:.1f} %, P95 {record['torque_rmse']['p95']:.3g} N mm"
+        axes.stairs(histogram["counts"], histogram["edges"], color=f"C{i}", label=label, linewidth=1.4)
+    axes.axvline(max_torque_rmse, color="C3", linestyle="--", label=f"limit {max_torque_rmse:g} N mm")
+    axes.set_xlabel(r"as-built torque RMSE $E_T$ (N mm)")
+    axes.set_ylabel("samples")
+    axes.legend(loc="upper right")
+    return figure
