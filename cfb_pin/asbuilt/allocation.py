@@ -10,7 +10,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..executor import ExecutorSettings, run_tasks
 from ..model.problem import Problem
-from .monte_carlo import MonteCarloSettings, evaluate_scenarios
+from .monte_carlo import MonteCarloSettings, evaluate_scenarios, task_problem
 from .scenarios import unit_draws
 from .tolerances import ToleranceSpec
 
@@ -100,7 +100,7 @@ def _allocate_one(task: dict) -> dict:
     name = task["name"]
     unit = unit_draws(spec.distribution, settings.samples, task["seed"])
     problem, design, limit, target = (
-        task["problem"],
+        task_problem(task),
         np.array(task["design"]),
         task["max_torque_rmse"],
         settings.target_yield,
@@ -169,7 +169,7 @@ def allocate(
     x = np.asarray(design.to_array() if hasattr(design, "to_array") else design, dtype=float)
     tasks = [
         {
-            "problem": problem,
+            "problem": problem.to_dict(),
             "design": x.tolist(),
             "half_widths": list(spec.half_widths),
             "distribution": spec.distribution,

@@ -30,6 +30,7 @@ __all__ = [
     "evaluate_scenarios",
     "MonteCarloResult",
     "run_monte_carlo",
+    "task_problem",
 ]
 
 #: Margins a built part must satisfy to work: it assembles, stays crossed and keeps both transmission
@@ -88,6 +89,11 @@ class MonteCarloSettings:
         """(chunk index, size) of every chunk."""
         full, rest = divmod(self.samples, self.chunk)
         return [(c, self.chunk) for c in range(full)] + ([(full, rest)] if rest else [])
+
+
+def task_problem(task: dict) -> Problem:
+    """The problem of an executor task (tasks carry ``Problem.to_dict()``: plain data)."""
+    return Problem.from_dict(task["problem"])
 
 
 @functools.lru_cache(maxsize=8)
@@ -184,7 +190,7 @@ def monte_carlo_chunk(task: dict) -> dict:
     """Executor task: one chunk of the Monte-Carlo sample (plain data in, arrays out)."""
     spec = ToleranceSpec(tuple(task["half_widths"]), task["distribution"])
     unit = unit_draws(spec.distribution, task["size"], task["seed"], task["chunk"], task.get("stream", "monte_carlo"))
-    batch = evaluate_scenarios(task["problem"], np.array(task["design"]), spec, unit, curves=task["curves"])
+    batch = evaluate_scenarios(task_problem(task), np.array(task["design"]), spec, unit, curves=task["curves"])
     return {
         "chunk": task["chunk"],
         "unit": unit,
@@ -293,7 +299,7 @@ class MonteCarloResult:
 def _tasks(problem, design, spec, settings, stream="monte_carlo"):
     return [
         {
-            "problem": problem,
+            "problem": problem.to_dict(),
             "design": [float(v) for v in design],
             "half_widths": list(spec.half_widths),
             "distribution": spec.distribution,

@@ -143,12 +143,12 @@ def _pick_freeze(spec: ToleranceSpec, base_samples: int, seed: int) -> tuple[tup
 
 def sobol_chunk(task: dict) -> np.ndarray:
     """Executor task: E_T of rows [start, stop) of the pick-freeze sample (regenerated from the seed)."""
-    from .monte_carlo import evaluate_scenarios
+    from .monte_carlo import evaluate_scenarios, task_problem
 
     spec = ToleranceSpec(tuple(task["half_widths"]), task["distribution"])
     _, unit = _pick_freeze(spec, task["base_samples"], task["seed"])
     rows = unit[task["start"] : task["stop"]]
-    return evaluate_scenarios(task["problem"], np.array(task["design"]), spec, rows).E_T
+    return evaluate_scenarios(task_problem(task), np.array(task["design"]), spec, rows).E_T
 
 
 def as_built_sobol(
@@ -175,7 +175,7 @@ def as_built_sobol(
     total = int(base_samples) * (len(names) + 2)
     tasks = [
         {
-            "problem": problem,
+            "problem": problem.to_dict(),
             "design": x.tolist(),
             "half_widths": list(spec.half_widths),
             "distribution": spec.distribution,

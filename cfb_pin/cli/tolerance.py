@@ -18,7 +18,7 @@ from ..asbuilt.tolerances import DEFAULT_TOLERANCES, DISTRIBUTIONS, ToleranceSpe
 from ..description.urdf import branch_urdf
 from ..errors import CfbPinError
 from ..executor import ExecutorSettings
-from ..io.atomic import write_json_atomic, write_text_atomic
+from ..io.atomic import read_json, write_json_atomic, write_text_atomic
 from ..io.design_file import load_design
 from ..model.design import Design
 from ..model.problem import Problem
@@ -37,7 +37,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="As built, not as drawn: Monte-Carlo yield, spreads, Sobol' indices, linear propagation "
         "and tolerance allocation of a CFB-CTE design (MODEL.md section 14).",
     )
-    parser.add_argument("design", help="design preset (table2) or a design/results JSON file")
+    parser.add_argument(
+        "design", help="design preset (table2) or a design/results JSON file (a results file also gives the problem)"
+    )
     parser.add_argument("--tolerances", metavar="FILE.toml", help="tolerance spec (default: MODEL.md s. 14)")
     parser.add_argument("--samples", type=int, default=20_000, help="Monte-Carlo samples (default 20000)")
     parser.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
@@ -98,6 +100,16 @@ def format_summary(document: dict) -> str:
     return "\n".join(lines)
 
 
+def _problem(spec: str) -> Problem:
+    """The problem of a results JSON (its target, workspace, material), else the paper problem."""
+    path = Path(spec)
+    if path.suffix.lower() == ".json" and path.is_file():
+        document = read_json(path)
+        if isinstance(document, dict) and isinstance(document.get("problem"), dict):
+            return Problem.from_dict(document["problem"])
+    return Problem()
+
+
 def _spec(args) -> ToleranceSpec:
     spec = DEFAULT_TOLERANCES if args.tolerances is None else load_tolerances(args.tolerances)
     return spec if args.distribution is None else ToleranceSpec(spec.half_widths, args.distribution)
@@ -109,7 +121,7 @@ def main(argv=None) -> int:
     try:
         design = load_design(args.design)
         spec = _spec(args)
-        problem = Problem()
+        problem = _problem(args.design)
         settings = AnalysisSettings(
             monte_carlo=MonteCarloSettings(samples=args.samples, seed=args.seed, max_torque_rmse=args.max_torque_rmse),
             target_yield=args.target_yield,

@@ -300,5 +300,34 @@ def _draw(results: ResultsFolder, validation_doc, validation_path: Path, out: Pa
             )
         else:
             notes.append("torque_fidelity: needs a scan (torque-only design) and the validation sweep")
+    _as_built_figures(results.folder, design, save, notes)
     files.append(write_json_atomic(out / "report.json", {"data": data, "notes": notes, "results": str(results.folder)}))
     return files, data, notes
+
+
+def _as_built_figures(folder: Path, design: Design, save, notes: list) -> None:
+    """Tolerance figure (RESULTS/tolerance/tolerance.json) and robust comparison (RESULTS/robust/robust.json)."""
+    from ..plots.tolerance import plot_robust_comparison, plot_tolerance_summary
+
+    path = folder / "tolerance" / "tolerance.json"
+    if not path.is_file():
+        notes.append(
+            f"tolerance: no tolerance.json at {path} (python -m cfb_pin.tolerance RESULTS/results.json "
+            "--out RESULTS/tolerance)"
+        )
+    else:
+        document = read_json(path, expect=dict, what="tolerance file")
+        if document.get("design") != design.to_dict():
+            raise ConfigError(
+                f"{path} analyses a different design than {folder}/results.json", key="tolerance", value=str(path)
+            )
+        band = document["torque_band"] or {}
+        save(plot_tolerance_summary(document), "tolerance", {k: band.get(k, []) for k in ("flexion", "p5", "p95")})
+    path = folder / "robust" / "robust.json"
+    if path.is_file():
+        document = read_json(path, expect=dict, what="robust comparison file")
+        save(
+            plot_robust_comparison(document["designs"], document["robust_settings"]["max_torque_rmse"]),
+            "robust",
+            {f"{name}_yield": [d["yield"]] for name, d in document["designs"].items()},
+        )

@@ -22,12 +22,13 @@ __all__ = ["RobustPolish", "robust_polish"]
 
 @functools.lru_cache(maxsize=8)
 def _scenario_function(workspace: Workspace, sharpness: float) -> ca.Function:
-    """SX (x, params, delta) -> [E_T; smooth max of each working group; installation margins] of one scenario."""
+    """SX (x, params, reference, delta) -> [E_T; smooth maxima of the working groups; installation margins]."""
     x = ca.SX.sym("x", N_PARAMETERS)
     params = ca.SX.sym("params", len(PROBLEM_PARAMETER_NAMES))
+    reference = ca.SX.sym("reference", workspace.samples)
     delta = ca.SX.sym("delta")
     metrics, margins, per_sample = design_metrics(
-        x, ca.DM.zeros(3), params, workspace.flexions(), free_length_offset=delta
+        x, ca.DM.zeros(3), params, reference, workspace.flexions(), free_length_offset=delta
     )
     row = {name: per_sample[i, :].T for i, name in enumerate(LEAN_SAMPLE_OUTPUTS)}
     sin2 = params[PROBLEM_PARAMETER_NAMES.index("sin2_dead_point")]
@@ -40,20 +41,23 @@ def _scenario_function(workspace: Workspace, sharpness: float) -> ca.Function:
     smooth = [ca.logsumexp(sharpness * g) / sharpness for g in groups]
     install = [margins[CONSTRAINT_NAMES.index(n)] for n in ("installation_closure", "installation_crossed")]
     return ca.Function(
-        "cfb_robust_scenario", [x, params, delta], [ca.vertcat(metrics[METRIC_NAMES.index("E_T")], *smooth, *install)]
+        "cfb_robust_scenario",
+        [x, params, reference, delta],
+        [ca.vertcat(metrics[METRIC_NAMES.index("E_T")], *smooth, *install)],
     )
 
 
 @functools.lru_cache(maxsize=8)
-def _nominal_function(workspace: Workspace) -> ca.Function:
-    """SX (x, params) -> [J_I; J_M; smooth nominal constraint rows] (the design rules, as polish uses them)."""
+def _nominal_function(workspace: Workspace, band: bool) -> ca.Function:
+    """SX (x, params, reference) -> [J_I; J_M; smooth nominal constraint rows] (the design rules, as in polish)."""
     x = ca.SX.sym("x", N_PARAMETERS)
     params = ca.SX.sym("params", len(PROBLEM_PARAMETER_NAMES))
-    metrics, _, per_sample = design_metrics(x, ca.DM.zeros(3), params, workspace.flexions())
-    g, _ = smooth_constraints(x, params, per_sample)
+    reference = ca.SX.sym("reference", workspace.samples)
+    metrics, _, per_sample = design_metrics(x, ca.DM.zeros(3), params, reference, workspace.flexions())
+    g, _ = smooth_constraints(x, params, per_sample, reference if band else None)
     return ca.Function(
         "cfb_robust_nominal",
-        [x, params],
+        [x, params, reference],
         [ca.vertcat(metrics[METRIC_NAMES.index("J_I")], metrics[METRIC_NAMES.index("J_M")], g)],
     )
 
@@ -76,18 +80,20 @@ def _cvar(errors, level: float, s: int, tag: str):
 
 
 @functools.lru_cache(maxsize=4)
-def _solver(workspace: Workspace, settings: RobustSettings, polish: PolishSettings):
-    """IPOPT of the robust problem; parameters (weights, params, lower, span, half widths, unit, 1/max|tau_ref|)."""
+def _solver(workspace: Workspace, settings: RobustSettings, polish: PolishSettings, band: bool):
+    """IPOPT of the robust problem; parameters (weights, params, reference, lower, span, half widths, unit,
+    1/max|tau_ref|)."""
     s = settings.scenarios
     z = ca.MX.sym("z", N_PARAMETERS)
     weights, params = ca.MX.sym("w", 3), ca.MX.sym("params", len(PROBLEM_PARAMETER_NAMES))
+    reference = ca.MX.sym("reference", workspace.samples)
     lower, span = ca.MX.sym("lower", N_PARAMETERS), ca.MX.sym("span", N_PARAMETERS)
     half, unit, scale = ca.MX.sym("half", 12), ca.MX.sym("unit", 12, s), ca.MX.sym("scale")
     x = lower + span * z
     rows, deltas = as_built_function().map(s)(ca.repmat(x, 1, s), half, unit)
-    scenario = _scenario_function(workspace, settings.sharpness).map(s)(rows, params, deltas)
+    scenario = _scenario_function(workspace, settings.sharpness).map(s)(rows, params, reference, deltas)
     errors = scenario[0, :]
-    nominal = _nominal_function(workspace)(x, params)
+    nominal = _nominal_function(workspace, band)(x, params, reference)
     term, variables, rows_g, lbx = _measure_terms(errors, settings, s)
     f = weights[0] * term * scale + weights[1] * nominal[0] + weights[2] * nominal[1]
     g = [nominal[2:], ca.vec(scenario[1:, :].T)] + rows_g
@@ -97,7 +103,7 @@ def _solver(workspace: Workspace, settings: RobustSettings, polish: PolishSettin
         g += [value - settings.max_torque_rmse] + more_g
     nlp = {
         "x": ca.vertcat(z, *variables),
-        "p": ca.vertcat(weights, params, lower, span, half, ca.vec(unit), scale),
+        "p": ca.vertcat(weights, params, reference, lower, span, half, ca.vec(unit), scale),
         "f": f,
         "g": ca.vertcat(*g),
     }
@@ -172,7 +178,7 @@ def robust_polish(
     w = np.array(problem.weights.as_tuple() if weights is None else weights, dtype=float)
     start = np.asarray(start, dtype=float)
     before = robust.evaluate(start[None, :], w)
-    solver, lbx = _solver(problem.workspace, settings, polish)
+    solver, lbx = _solver(problem.workspace, settings, polish, problem.fit.torque_band is not None)
     lower, upper = problem.bounds.as_arrays()
     span = upper - lower
     z0 = np.clip(np.where(span > 0, (start - lower) / np.where(span > 0, span, 1), 0.0), 0, 1)
@@ -181,6 +187,7 @@ def robust_polish(
         [
             w,
             problem.parameters(),
+            problem.reference(),
             lower,
             span,
             robust.spec.half_widths,

@@ -11,6 +11,7 @@ import pytest
 from cfb_pin import TABLE_II, Design, Problem
 from cfb_pin.cli.optimize import main as optimize_main
 from cfb_pin.cli.report import main as report_main
+from cfb_pin.cli.tolerance import main as tolerance_main
 from cfb_pin.cli.validate import main as validate_main
 from cfb_pin.errors import ConfigError
 from cfb_pin.io.report import ResponseSeries, build_report, load_responses
@@ -163,6 +164,8 @@ def scan_folder(tmp_path_factory):
         )
         == 0
     )
+    tolerance = ["--samples", "300", "--sobol-samples", "32", "--allocation-samples", "100", "--no-figures"]
+    assert tolerance_main([str(out / "results.json"), *tolerance, "--out", str(out / "tolerance")]) == 0
     return out
 
 
@@ -179,6 +182,7 @@ def test_report_regenerates_every_figure_from_the_results(scan_folder, capsys):
         "mechanism_branch",
         "mechanism_actuator",
         "stiffness_map",
+        "tolerance",
     ]
     for stem in expected:
         for suffix in (".png", ".pdf"):

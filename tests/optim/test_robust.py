@@ -52,7 +52,7 @@ def test_the_ipopt_scenario_graph_gives_the_evaluator_numbers(small_evaluator, s
     batch = evaluate_scenarios(small_problem, X, DEFAULT_TOLERANCES, robust.unit)
     function = _scenario_function(small_problem.workspace, 400.0)
     for row, delta, expected, works in zip(batch.x, batch.free_length_offset, batch.E_T, batch.works):
-        values = np.asarray(function(row, small_problem.parameters(), delta)).ravel()
+        values = np.asarray(function(row, small_problem.parameters(), small_problem.reference(), delta)).ravel()
         assert values[0] == pytest.approx(expected, rel=1e-12)
         assert bool(np.all(values[1:] <= 0)) == bool(works)  # smooth maxima are >= the true maxima
 
