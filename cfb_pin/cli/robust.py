@@ -88,10 +88,15 @@ def run(config, args, out: Path, progress: bool) -> int:
             progress=progress,
         )
         robust_evaluator = RobustEvaluator(evaluator, spec, settings)
-        robust = run_robust(
-            robust_evaluator, ga_settings=config.ga, polish_settings=config.polish, seed=seed, progress=progress
-        )
         nominal_x = nominal.design.to_array()
+        robust = run_robust(
+            robust_evaluator,
+            ga_settings=config.ga,
+            polish_settings=config.polish,
+            seed=seed,
+            progress=progress,
+            starts=[nominal_x],
+        )
         errors, works = robust_evaluator.scenario_errors(nominal_x[None, :])
         nominal_measure = float(robust_evaluator.measure(errors, works)[0])
     designs = {"nominal": nominal_x, "robust": robust.design}

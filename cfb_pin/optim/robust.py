@@ -214,9 +214,19 @@ class RobustRun:
 
 
 def run_robust(
-    robust: RobustEvaluator, *, ga_settings=None, polish_settings=None, seed: int = 0, progress: bool = False
+    robust: RobustEvaluator,
+    *,
+    ga_settings=None,
+    polish_settings=None,
+    seed: int = 0,
+    progress: bool = False,
+    starts=(),
 ) -> RobustRun:
-    """The robust protocol: the GA on ``robust`` (scenario E_T measure), then IPOPT from its best."""
+    """The robust protocol: the GA on ``robust`` (scenario E_T measure), then IPOPT from its best.
+
+    ``starts`` are more IPOPT starts (e.g. the nominal optimum, so the robust design is never worse on
+    the scenarios than the nominal one); the start or polished design of lowest robust J is kept.
+    """
     from .ga import run_ga
     from .robust_nlp import robust_polish
 
@@ -226,7 +236,8 @@ def run_robust(
     polished = None
     x = ga.x
     if polish_settings is None or polish_settings.enabled:
-        polished = robust_polish(robust, ga.x, polish=polish_settings)
+        runs = [robust_polish(robust, start, polish=polish_settings) for start in [ga.x, *starts]]
+        polished = min(runs, key=lambda r: r.J)
         x = polished.x
     errors, works = robust.scenario_errors(x[None, :])
     final = robust.evaluate(x[None, :])

@@ -85,3 +85,12 @@ def test_unreadable_and_invalid_toml_are_config_errors(tmp_path):
         tolerances_from_dict(["l1"])
     with pytest.raises(ConfigError, match="12 half-widths"):
         ToleranceSpec((0.1,) * 3)
+
+
+def test_the_example_files_parse():
+    from pathlib import Path
+
+    examples = Path(__file__).resolve().parents[2] / "examples"
+    assert load_tolerances(examples / "tolerances.toml") == DEFAULT_TOLERANCES
+    matched = load_tolerances(examples / "tolerances_matched_spring.toml")
+    assert matched == DEFAULT_TOLERANCES.replace("k", 0.02)

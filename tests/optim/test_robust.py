@@ -81,6 +81,8 @@ def test_robust_protocol_is_seeded(small_evaluator):
     one, two = (run_robust(robust, ga_settings=ga, seed=4) for _ in range(2))
     np.testing.assert_array_equal(one.design, two.design)
     assert one.J == two.J
+    seeded = run_robust(robust, ga_settings=ga, seed=4, starts=[X])  # never worse than a given start
+    assert seeded.J <= robust.evaluate(X[None, :])["J"][0] and seeded.J <= one.J
 
 
 @pytest.mark.parametrize(
