@@ -55,7 +55,7 @@ def main() -> None:
     seconds = best_of(lambda: as_built_sobol(x, spec, problem, base_samples=base, executor=executor), 1)
     print(f"  Sobol' (N = {base}, {runs} runs + bootstrap): {runs / seconds:10.0f} runs/s ({seconds:.2f} s)")
     seconds = best_of(lambda: first_order(x, spec, problem), 1)
-    print(f"  first-order propagation (AD Jacobian, cached graph): {seconds:.3f} s")
+    print(f"  first-order propagation (AD Jacobian, graph built on this first call): {seconds:.3f} s")
     allocation = AllocationSettings(samples=4096)
     seconds = best_of(lambda: allocate(x, spec, problem, settings=allocation, executor=executor), 1)
     print(f"  allocation of {len(spec.toleranced)} parameters on 4096 CRN: {seconds:.1f} s")

@@ -32,7 +32,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "the nominal and robust designs on a fresh Monte-Carlo sample; writes robust.json and robust.png",
     )
     group.add_argument("--tolerances", metavar="FILE.toml", help="tolerance spec (default: MODEL.md s. 14)")
-    group.add_argument("--robust-measure", choices=MEASURES, default="quantile", help="[default: quantile]")
+    group.add_argument(
+        "--robust-measure",
+        choices=MEASURES,
+        default="mean_std",
+        help="mean_std: mean + 1.645 sigma of E_T (smooth: GA and IPOPT optimise the same function); quantile: the "
+        "--quantile of E_T in the GA, its CVaR upper bound in IPOPT (kept only if the quantile improves) "
+        "[default: mean_std]",
+    )
     defaults = RobustSettings()
     group.add_argument("--quantile", type=float, default=defaults.quantile, help="quantile level [default: 0.95]")
     group.add_argument("--scenarios", type=int, default=defaults.scenarios, help="scenarios per design [default: 32]")

@@ -48,7 +48,9 @@ class RobustSettings:
 
     Attributes:
         scenarios: S, as-built scenarios per design (common random numbers).
-        measure: ``quantile`` (of level ``quantile``) or ``mean_std`` (mean + ``sigma_factor`` sigma).
+        measure: ``mean_std`` (mean + ``sigma_factor`` sigma: smooth, the GA and IPOPT optimise the same
+            function) or ``quantile`` (of level ``quantile``; IPOPT minimises its CVaR upper bound and its
+            design is kept only if the quantile improves).
         quantile: Level of the quantile, (0, 1).
         sigma_factor: k of mean + k sigma.
         min_yield: Optional constraint: share of scenarios that work with E_T <= max_torque_rmse.
@@ -59,7 +61,7 @@ class RobustSettings:
     """
 
     scenarios: int = 32
-    measure: str = "quantile"
+    measure: str = "mean_std"
     quantile: float = 0.95
     sigma_factor: float = 1.645
     min_yield: float | None = None
