@@ -63,28 +63,14 @@ def honest_statement(document: dict) -> str:
     )
 
 
-def run(config, args, out: Path, progress: bool) -> int:
-    """Optimize nominal and robust designs, compare them as built, write robust.json and robust.png."""
-    from ..asbuilt.spring_rate import spring_rate_bound
-    from ..io.atomic import write_json_atomic
+def _optimize(config, spec, settings, progress: bool):
+    """Nominal protocol, then the robust one (IPOPT also from the nominal optimum); both on one evaluator."""
     from ..model.evaluator import BatchEvaluator
     from ..optim.protocol import run_protocol, weights_seed
-    from ..optim.robust import RobustEvaluator, RobustSettings, compare_as_built, run_robust
-    from ..plots import save_figure
-    from ..plots.tolerance import plot_robust_comparison
+    from ..optim.robust import RobustEvaluator, run_robust
 
     problem = config.problem
-    spec = DEFAULT_TOLERANCES if args.tolerances is None else load_tolerances(args.tolerances)
-    settings = RobustSettings(
-        scenarios=args.scenarios,
-        measure=args.robust_measure,
-        quantile=args.quantile,
-        min_yield=args.min_yield,
-        max_torque_rmse=args.max_torque_rmse,
-        seed=config.seed,
-    )
     seed = weights_seed(config.seed, problem.weights)
-    start = time.perf_counter()
     with BatchEvaluator(problem, threads=os.cpu_count() or 1) as evaluator:
         nominal = run_protocol(
             problem,
@@ -105,12 +91,42 @@ def run(config, args, out: Path, progress: bool) -> int:
             starts=[nominal_x],
         )
         errors, works = robust_evaluator.scenario_errors(nominal_x[None, :])
-        nominal_measure = float(robust_evaluator.measure(errors, works)[0])
-    designs = {"nominal": nominal_x, "robust": robust.design}
+        return nominal, robust, float(robust_evaluator.measure(errors, works)[0])
+
+
+def _print_table(comparison: dict) -> None:
+    print(f"{'design':<8} {'E_T nominal':>12} {'yield':>7} {'E_T p50':>8} {'E_T p95':>8} {'mass g':>8}")
+    for name, d in comparison.items():
+        print(
+            f"{name:<8} {d['nominal_E_T']:>12.4g} {d['yield']:>7.3f} {d['torque_rmse']['p50']:>8.3g} "
+            f"{d['torque_rmse']['p95']:>8.3g} {d['nominal_mass']:>8.4g}"
+        )
+
+
+def run(config, args, out: Path, progress: bool) -> int:
+    """Optimize nominal and robust designs, compare them as built, write robust.json and robust.png."""
+    from ..asbuilt.spring_rate import spring_rate_bound
+    from ..io.atomic import write_json_atomic
+    from ..optim.robust import RobustSettings, compare_as_built
+    from ..plots import save_figure
+    from ..plots.tolerance import plot_robust_comparison
+
+    problem = config.problem
+    spec = DEFAULT_TOLERANCES if args.tolerances is None else load_tolerances(args.tolerances)
+    settings = RobustSettings(
+        scenarios=args.scenarios,
+        measure=args.robust_measure,
+        quantile=args.quantile,
+        min_yield=args.min_yield,
+        max_torque_rmse=args.max_torque_rmse,
+        seed=config.seed,
+    )
+    start = time.perf_counter()
+    nominal, robust, nominal_measure = _optimize(config, spec, settings, progress)
+    designs = {"nominal": nominal.design.to_array(), "robust": robust.design}
     comparison = compare_as_built(
         problem, spec, designs, samples=args.samples, seed=config.seed + 1, max_torque_rmse=args.max_torque_rmse
     )
-    bound = spring_rate_bound(spec, problem, max_torque_rmse=args.max_torque_rmse)
     document = {
         "tolerances": spec.to_dict(),
         "robust_settings": settings.to_dict(),
@@ -118,18 +134,13 @@ def run(config, args, out: Path, progress: bool) -> int:
         "scenario_measure": {"nominal": nominal_measure, "robust": robust.measure},
         "robust_run": robust.to_dict(),
         "nominal_run": {"J": nominal.metrics["J"], "feasible": nominal.feasible},
-        "spring_rate_bound": bound.to_dict(),
+        "spring_rate_bound": spring_rate_bound(spec, problem, max_torque_rmse=args.max_torque_rmse).to_dict(),
         "seconds": time.perf_counter() - start,
     }
     document["statement"] = honest_statement(document)
     paths = [write_json_atomic(out / JSON_FILE, document)]
     paths += save_figure(plot_robust_comparison(comparison, args.max_torque_rmse), out / "robust")
-    print(f"{'design':<8} {'E_T nominal':>12} {'yield':>7} {'E_T p50':>8} {'E_T p95':>8} {'mass g':>8}")
-    for name, d in comparison.items():
-        print(
-            f"{name:<8} {d['nominal_E_T']:>12.4g} {d['yield']:>7.3f} {d['torque_rmse']['p50']:>8.3g} "
-            f"{d['torque_rmse']['p95']:>8.3g} {d['nominal_mass']:>8.4g}"
-        )
+    _print_table(comparison)
     print(document["statement"])
     print(f"wall time {document['seconds']:.1f} s; wrote " + ", ".join(str(p) for p in paths))
     return 0 if robust.ga.feasible or (robust.polish is not None and robust.polish.accepted) else 1
