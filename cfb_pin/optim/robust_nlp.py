@@ -14,8 +14,9 @@ from ..model.design import N_PARAMETERS
 from ..model.objective import CONSTRAINT_NAMES, LEAN_SAMPLE_OUTPUTS, METRIC_NAMES, design_metrics
 from ..model.problem import PROBLEM_PARAMETER_NAMES, Problem
 from ..model.target import Workspace
-from .polish import PolishSettings, smooth_constraints
+from .nlp import smooth_constraints
 from .robust import RobustEvaluator, RobustSettings
+from .settings import PolishSettings
 
 __all__ = ["RobustPolish", "robust_polish"]
 
