@@ -26,6 +26,7 @@ DEFAULT_OUT = {
     "single": Path("results") / "optimize",
     "scan": Path("results") / "scan",
     "pareto": Path("results") / "pareto",
+    "robust": Path("results") / "robust",
 }
 
 
@@ -172,6 +173,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--no-polish", action="store_true", help="skip IPOPT (GA only)")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     add_executor_options(parser)
+
+    from .robust import add_arguments
+
+    add_arguments(parser)
     return parser
 
 
@@ -477,6 +482,10 @@ def main(argv=None) -> int:
         config, spec = _configure(args), None
         if args.actuator_spec is not None:
             config, spec = _apply_spec(args, config)
+        if args.robust:
+            from .robust import run
+
+            return run(config, args, args.out if args.out is not None else DEFAULT_OUT["robust"], progress)
         kind = "pareto" if args.pareto else "scan" if args.scan else "single"
         out = args.out if args.out is not None else DEFAULT_OUT[kind]
         if args.pareto:
