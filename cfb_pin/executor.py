@@ -157,7 +157,7 @@ class TaskFailure:
 
 def _call(payload):
     """Run one task where the back-end put it; exceptions become a TaskFailure (retrying would raise again)."""
-    function, index, task, label, version = payload
+    index, function, task, label, version = payload  # not (function, ...): old Dask would run that tuple as a task
     try:
         if version != __version__:
             raise RuntimeError(
@@ -279,9 +279,9 @@ def _dask_run(payloads: list, settings: ExecutorSettings, label: str | None) -> 
     distributed = _distributed()
     with executor_session(settings) as client:
         run = uuid.uuid4().hex[:8]  # keys are unique per call; the label names the tasks on the dashboard
-        keys = [f"{label or 'task'}-{run}-{payload[1]}" for payload in payloads]
+        keys = [f"{label or 'task'}-{run}-{payload[0]}" for payload in payloads]
         futures = client.map(_call, payloads, key=keys, pure=False, retries=settings.retries)
-        index_of = {future.key: payload[1] for future, payload in zip(futures, payloads)}
+        index_of = {future.key: payload[0] for future, payload in zip(futures, payloads)}
         try:
             yield (_outcome(future, index_of[future.key], label) for future in distributed.as_completed(futures))
         finally:
@@ -327,7 +327,7 @@ def run_tasks(
     results: list = [None] * len(tasks)
     if not tasks:
         return results
-    payloads = [(function, i, task, label, __version__) for i, task in enumerate(tasks)]
+    payloads = [(i, function, task, label, __version__) for i, task in enumerate(tasks)]
     run = _pool_run(payloads, settings) if settings.backend == "pool" else _dask_run(payloads, settings, label)
     bar = None
     with run as outcomes:  # the pool forks here, before tqdm's monitor thread starts
