@@ -2,8 +2,9 @@
 
 Run: python benchmarks/bench_evaluate.py [--population 260] [--repeats 100] [--rounds 7] [--fast]
 Every evaluator is timed in the same run, round-robin (so a busy machine slows them alike), and the
-best round counts: CasADi's virtual machine, CasADi's scalar library (the code before the SIMD path),
-the SIMD library (exact mode; ``--fast`` adds the fast mode), serial and on 2 threads.
+best round counts: the same mathematics in plain vectorised numpy (``numpy_model.py``, one thread),
+CasADi's virtual machine, CasADi's scalar library (the code before the SIMD path), the SIMD library
+(exact mode; ``--fast`` adds the fast mode), serial and on 2 threads.
 """
 
 from __future__ import annotations
@@ -14,9 +15,23 @@ import platform
 import time
 
 import numpy as np
+from numpy_model import numpy_metrics
 
 from cfb_pin.model.evaluator import BatchEvaluator
 from cfb_pin.model.problem import Problem
+
+
+class NumpyEvaluator:
+    """:func:`numpy_model.numpy_metrics` behind the evaluator's ``evaluate``/``close``."""
+
+    def __init__(self, problem: Problem):
+        self.problem = problem
+
+    def evaluate(self, population):
+        return numpy_metrics(population, self.problem)
+
+    def close(self) -> None:
+        pass
 
 
 def best_rates(evaluators: dict, population: np.ndarray, repeats: dict, rounds: int) -> dict:
@@ -54,7 +69,13 @@ def main() -> None:
     simd = BatchEvaluator(problem, threads=1)
     scalar = BatchEvaluator(problem, threads=1, simd=False)
     print(f"  build + compile (or load from cache): {time.perf_counter() - start:.1f} s; SIMD code: {simd.backend}")
+    reference = simd.evaluate(population)
+    metrics, margins = numpy_metrics(population, problem)
+    both = np.isfinite(reference.metrics)
+    deviation = np.abs(metrics - reference.metrics)[both] / np.maximum(1.0, np.abs(reference.metrics[both]))
+    print(f"  numpy model vs compiled: metrics equal to {deviation.max():.1e} (relative, floor 1)")
     evaluators = {
+        "plain numpy (same mathematics), serial": NumpyEvaluator(problem),
         "CasADi virtual machine, serial": BatchEvaluator(problem, compiled=False, threads=1),
         "scalar library (before), serial": scalar,
         "SIMD library (now), serial": simd,
@@ -63,12 +84,14 @@ def main() -> None:
     }
     if args.fast:
         evaluators["SIMD fast mode, 2 threads"] = BatchEvaluator(problem, threads=2, exact=False)
-    repeats = {label: 2 if "virtual" in label else args.repeats for label in evaluators}
+    repeats = {label: 2 if "virtual" in label or "numpy" in label else args.repeats for label in evaluators}
     rates = best_rates(evaluators, population, repeats, args.rounds)
     for label, rate in rates.items():
         print(f"  {label:38s} {rate:>12,.0f} designs/s")
     before, now = rates["scalar library (before), 2 threads"], rates["SIMD library (now), 2 threads"]
-    print(f"  SIMD / scalar on 2 threads: {now / before:.1f}x")
+    numpy_rate = rates["plain numpy (same mathematics), serial"]
+    print(f"  SIMD / scalar library, 2 threads: {now / before:.1f}x")
+    print(f"  SIMD on 2 threads / plain numpy:  {now / numpy_rate:.0f}x")
     for evaluator in evaluators.values():
         evaluator.close()
 
