@@ -7,14 +7,15 @@ Run: python benchmarks/bench_optimize.py [--skip-scan] [--out DIR]
 2. The full paper protocol (``--scan``: 36 combinations + the torque-only design on all cores, each
    GA 260 x <= 3500 + IPOPT, selection and comparison), wall time.
 3. GA only versus GA + IPOPT: J reached and evaluations used, for the paper's GA and for the quick GA.
-4. Per-generation overhead of the GA loop (everything but the evaluation): cfb_pin's ArrayGA versus
-   pymoo's stock GA on the same problem and evaluator, which is why ArrayGA exists.
+4. Per-generation overhead of the GA loop (CPU time outside the evaluator): today's ArrayGA, the
+   ArrayGA before the lean operators (``ga_before.py``, same search) and pymoo's stock GA.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import subprocess
@@ -23,7 +24,7 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+from ga_before import ArrayGABefore
 
 from cfb_pin.model.design import TABLE_II
 from cfb_pin.model.evaluator import BatchEvaluator, evaluate
@@ -73,36 +74,64 @@ def ga_versus_ipopt(problem: Problem) -> None:
     print(f"  {'Table II design':32s} {table_ii:10.6f}")
 
 
-def ga_overhead(problem: Problem, generations: int = 150) -> None:
-    from pymoo.algorithms.soo.nonconvex.ga import GA
-    from pymoo.optimize import minimize
+class _TimedEvaluator:
+    """An evaluator that adds up the CPU time of its own calls (the GA loop's overhead is the rest)."""
 
-    print(f"\nGA loop overhead per generation of 260 (excluding evaluation), {generations} generations, 1 thread")
+    def __init__(self, evaluator):
+        self.evaluator, self.seconds = evaluator, 0.0
+
+    def evaluate(self, *args, **kwargs):
+        start = time.thread_time()
+        try:
+            return self.evaluator.evaluate(*args, **kwargs)
+        finally:
+            self.seconds += time.thread_time() - start
+
+    def __getattr__(self, name):
+        return getattr(self.evaluator, name)
+
+
+def _overhead(problem, evaluator, settings, algorithm=None) -> tuple[float, float, float]:
+    """(overhead, evaluation) CPU ms per generation and the J reached, one run of the GA."""
+    timed = _TimedEvaluator(evaluator)
+    start = time.thread_time()
+    if algorithm is None:
+        result = run_ga(problem, settings=settings, seed=0, evaluator=timed)
+        generations, J = result.generations, result.J
+    else:
+        from pymoo.optimize import minimize
+
+        result = minimize(DesignProblem(problem, timed), algorithm, make_termination(settings), seed=0)
+        generations, J = result.algorithm.n_gen - 1, float(result.F[0])
+    total = time.thread_time() - start
+    return 1e3 * (total - timed.seconds) / generations, 1e3 * timed.seconds / generations, J
+
+
+def ga_overhead(problem: Problem, generations: int = 200, rounds: int = 3) -> None:
+    """CPU time per generation outside the evaluator: today's ArrayGA, the one before, pymoo's stock GA."""
+    from pymoo.algorithms.soo.nonconvex.ga import GA
+
+    from cfb_pin.optim import ga as ga_module
+
+    print(f"\nGA loop overhead per generation of 260 (CPU time outside the evaluator, best of {rounds}, 1 thread)")
+    settings = GASettings(generations=generations, stall_generations=generations)
+    rows = {}
     with BatchEvaluator(problem, threads=1) as evaluator:
-        population = problem.bounds.as_arrays()
-        rows = population[0] + (population[1] - population[0]) * np.random.default_rng(0).random((260, 11))
-        start = time.perf_counter()
-        for _ in range(50):
-            evaluator.evaluate(rows)
-        evaluation = (time.perf_counter() - start) / 50
-        settings = GASettings(generations=generations, stall_generations=generations)
-        start = time.perf_counter()
-        run_ga(problem, settings=settings, seed=0, evaluator=evaluator)
-        ours = (time.perf_counter() - start) / generations
+        for _ in range(rounds):
+            for label, cls in (("ArrayGA before (pymoo operators)", ArrayGABefore), ("ArrayGA now", ga_module.ArrayGA)):
+                original, ga_module.ArrayGA = ga_module.ArrayGA, cls
+                try:
+                    overhead, evaluation, J = _overhead(problem, evaluator, settings)
+                finally:
+                    ga_module.ArrayGA = original
+                best = rows.get(label, (math.inf,))
+                rows[label] = min(best, (overhead, evaluation, J))
         for duplicates in (True, False):
-            start = time.perf_counter()
-            minimize(
-                DesignProblem(problem, evaluator),
-                GA(pop_size=260, eliminate_duplicates=duplicates),
-                make_termination(settings),
-                seed=0,
+            rows[f"pymoo GA (eliminate_duplicates={duplicates})"] = _overhead(
+                problem, evaluator, settings, GA(pop_size=260, eliminate_duplicates=duplicates)
             )
-            stock = (time.perf_counter() - start) / generations
-            print(f"  pymoo GA (eliminate_duplicates={duplicates!s:5s}) {1e3 * (stock - evaluation):6.2f} ms")
-    print(
-        f"  cfb_pin ArrayGA                          {1e3 * (ours - evaluation):6.2f} ms"
-        f"   (evaluation itself: {1e3 * evaluation:.2f} ms per generation)"
-    )
+    for label, (overhead, evaluation, J) in rows.items():
+        print(f"  {label:40s} {overhead:6.2f} ms   (evaluation {evaluation:.2f} ms; J after {generations}: {J:.9f})")
 
 
 def main() -> None:

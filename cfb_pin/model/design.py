@@ -189,11 +189,26 @@ def domain_text(name: str) -> str:
     return f"{PARAMETER_DOMAINS[name].describe(PARAMETER_UNITS[name])} ({DOMAIN_REASONS[name]})"
 
 
+def _domain_arrays() -> tuple[np.ndarray, ...]:
+    """Lower and upper ends of PARAMETER_DOMAINS (+-inf when unbounded) and whether each end is open."""
+    domains = [PARAMETER_DOMAINS[name] for name in PARAMETER_NAMES]
+    low = np.array([-np.inf if d.low is None else d.low for d in domains])
+    high = np.array([np.inf if d.high is None else d.high for d in domains])
+    return low, high, np.array([d.low_open for d in domains]), np.array([d.high_open for d in domains])
+
+
+_DOMAIN_ARRAYS = _domain_arrays()
+
+
 def _check_domains(rows: np.ndarray, where_rows: bool) -> None:
+    low, high, low_open, high_open = _DOMAIN_ARRAYS
+    # Every column at once (rows are finite here); the error names the first column that fails.
+    inside = np.where(low_open, rows > low, rows >= low) & np.where(high_open, rows < high, rows <= high)
+    if inside.all():
+        return
     for c, name in enumerate(PARAMETER_NAMES):
-        inside = PARAMETER_DOMAINS[name].contains(rows[:, c])
-        if not inside.all():
-            r = int(np.argmin(inside))
+        if not inside[:, c].all():
+            r = int(np.argmin(inside[:, c]))
             where = f" (row {r})" if where_rows else ""
             raise DesignError(
                 f"Design parameter '{name}'{where} = {rows[r, c]:g} {PARAMETER_UNITS[name]} is outside its physical "

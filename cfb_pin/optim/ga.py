@@ -4,8 +4,9 @@ The three pieces follow pymoo's separation and are joined by one :func:`pymoo.op
 
 - :class:`DesignProblem` (a pymoo ``Problem``) evaluates whole populations with the compiled
   :class:`~cfb_pin.model.evaluator.BatchEvaluator`: ``F`` is the objective J, ``G`` the ten feasibility margins.
-- :class:`ArrayGA` (a pymoo ``Algorithm``) is a generational (mu + lambda) GA with pymoo's own SBX
-  crossover and polynomial mutation functions, binary tournaments and fitness survival. It keeps the
+- :class:`ArrayGA` (a pymoo ``Algorithm``) is a generational (mu + lambda) GA with pymoo's SBX
+  crossover and polynomial mutation (the lean equivalents of :mod:`cfb_pin.optim.operators`, which
+  draw the same numbers and give the same children), binary tournaments and fitness survival. It keeps the
   population as numpy arrays instead of pymoo ``Individual`` objects: pymoo's stock ``GA`` spends
   10-14 ms per generation of 260 on that bookkeeping against ~1.4 ms here, while the compiled
   evaluation takes ~3.8 ms (``benchmarks/bench_optimize.py``); with pymoo's loop the paper's 3500
@@ -36,8 +37,6 @@ from pymoo.core.callback import Callback
 from pymoo.core.population import Population
 from pymoo.core.problem import Problem as PymooProblem
 from pymoo.core.termination import TerminateIfAny, Termination
-from pymoo.operators.crossover.sbx import cross_sbx
-from pymoo.operators.mutation.pm import mut_pm
 from pymoo.optimize import minimize
 from pymoo.termination.max_gen import MaximumGenerationTermination
 
@@ -49,6 +48,7 @@ from ..model.evaluator import BatchEvaluator
 from ..model.objective import CONSTRAINT_NAMES
 from ..model.problem import Problem
 from .checkpoint import load_checkpoint, save_checkpoint
+from .operators import first_occurrences, polynomial_mutation, sbx
 from .settings import GASettings
 
 __all__ = [
@@ -163,10 +163,15 @@ class DesignProblem(PymooProblem):
         self.weights = problem.weights_for(weights).as_tuple()
         self._weights = np.array(self.weights)
 
-    def _evaluate(self, X, out, *args, **kwargs):
+    def objective_and_margins(self, X) -> tuple[np.ndarray, np.ndarray]:
+        """J (n,) and the margins (n, len(CONSTRAINT_NAMES)) of the rows of X."""
         result = self.evaluator.evaluate(X, self._weights)
-        out["F"] = result["J"][:, None]
-        out["G"] = result.margins
+        return result["J"], result.margins
+
+    def _evaluate(self, X, out, *args, **kwargs):
+        J, margins = self.objective_and_margins(X)
+        out["F"] = J[:, None]
+        out["G"] = margins
 
 
 def _violation(G: np.ndarray) -> np.ndarray:
@@ -201,6 +206,7 @@ class ArrayGA(Algorithm):
         self.fingerprint = fingerprint
         self.resumed_generations = 0
         self.X = self.F = self.G = self.CV = None
+        self._opt = None
         self.n_evaluations = 0
         self.best_history: list[float] = []
         self.violation_history: list[float] = []
@@ -284,13 +290,28 @@ class ArrayGA(Algorithm):
         self.is_initialized = True
         self._post_advance()
 
+    @property
+    def opt(self):
+        """pymoo's optimum (a one-design Population), built when asked for: the loop itself never needs it."""
+        if self._opt is None and getattr(self, "X", None) is not None:
+            self._opt = Population.new(X=self.X[:1], F=self.F[:1, None], G=self.G[:1])
+        return self._opt
+
+    @opt.setter
+    def opt(self, value) -> None:
+        self._opt = value
+
+    @property
+    def best_feasible(self) -> float:
+        """J of the best design if it is feasible, else inf (what StallTermination follows)."""
+        return float(self.F[0]) if self.CV[0] <= 0 else math.inf
+
     def _set_optimum(self) -> None:
-        self.opt = Population.new(X=self.X[:1], F=self.F[:1, None], G=self.G[:1])
+        self._opt = None  # rebuilt from the sorted population on the next access
 
     def _post_advance(self) -> None:
         self._set_optimum()
-        best = float(self.F[0]) if self.CV[0] <= 0 else math.inf
-        self.best_history.append(best)
+        self.best_history.append(self.best_feasible)
         self.violation_history.append(float(self.CV[0]))
         self.termination.update(self)
         self.callback(self)
@@ -310,9 +331,11 @@ class ArrayGA(Algorithm):
     # -- the generation --------------------------------------------------------------------------------
 
     def _evaluate(self, X):
-        out = self.problem.evaluate(X, return_values_of=["F", "G"], return_as_dictionary=True)
         self.n_evaluations += X.shape[0]
         self.evaluator.n_eval = self.n_evaluations
+        if isinstance(self.problem, DesignProblem):  # the arrays directly, without pymoo's wrapping
+            return self.problem.objective_and_margins(X)
+        out = self.problem.evaluate(X, return_values_of=["F", "G"], return_as_dictionary=True)
         return out["F"][:, 0], out["G"]
 
     def _sample(self) -> np.ndarray:
@@ -328,27 +351,16 @@ class ArrayGA(Algorithm):
         # is the smaller of two random ranks.
         parents = np.minimum(rng.integers(0, n, (2, matings)), rng.integers(0, n, (2, matings)))
         pairs = self.X[parents]  # (2, matings, n_var)
-        ones = np.ones((matings, 1))
-        children = cross_sbx(pairs, lower, upper, s.crossover_eta * ones, 0.5 * ones, 0.5 * ones, random_state=rng)
+        children = sbx(pairs, lower, upper, s.crossover_eta, rng)
         copied = rng.random(matings) >= s.crossover_probability
         children[:, copied] = pairs[:, copied]
         children = children.reshape(-1, n_var)[: s.population]
         free = int(np.count_nonzero(upper > lower))
         prob = s.mutation_probability if s.mutation_probability is not None else min(0.5, 1.0 / max(free, 1))
-        return mut_pm(
-            children,
-            lower,
-            upper,
-            np.full(len(children), s.mutation_eta),
-            np.full(len(children), prob),
-            False,
-            random_state=rng,
-        )
+        return polynomial_mutation(children, lower, upper, s.mutation_eta, prob, rng)
 
     def _survive(self, X, F, G) -> None:
-        _, first = np.unique(X, axis=0, return_index=True)
-        unique = np.zeros(len(X), dtype=bool)
-        unique[first] = True
+        unique = first_occurrences(X)
         CV = _violation(G)
         # Rank: unique designs first, then feasibility first (CV), then J; stable for reproducibility.
         order = np.lexsort((F, CV, ~unique))[: self.settings.population]
@@ -376,10 +388,12 @@ class StallTermination(Termination):
         self._anchor = (0, math.inf)
 
     def _update(self, algorithm) -> float:
-        opt = algorithm.opt
-        feasible = np.asarray(opt.get("feas"), dtype=bool).ravel()
-        values = np.asarray(opt.get("F"), dtype=float)[:, 0][feasible]
-        best = float(values.min()) if values.size else math.inf
+        best = getattr(algorithm, "best_feasible", None)
+        if best is None:  # any pymoo algorithm: its optimum
+            opt = algorithm.opt
+            feasible = np.asarray(opt.get("feas"), dtype=bool).ravel()
+            values = np.asarray(opt.get("F"), dtype=float)[:, 0][feasible]
+            best = float(values.min()) if values.size else math.inf
         self.history.append(best)
         index = len(self.history) - 1
         if not math.isfinite(best):
