@@ -111,7 +111,7 @@ def ga_overhead(problem: Problem, generations: int = 200, rounds: int = 3) -> No
     """CPU time per generation outside the evaluator: today's ArrayGA, the one before, pymoo's stock GA."""
     from pymoo.algorithms.soo.nonconvex.ga import GA
 
-    from cfb_pin.optim import ga as ga_module
+    from cfb_pin.optim.ga import run as ga_module
 
     print(f"\nGA loop overhead per generation of 260 (CPU time outside the evaluator, best of {rounds}, 1 thread)")
     settings = GASettings(generations=generations, stall_generations=generations)

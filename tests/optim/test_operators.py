@@ -6,9 +6,9 @@ from pymoo.operators.crossover.sbx import cross_sbx
 from pymoo.operators.mutation.pm import mut_pm
 
 from cfb_pin.optim import ga as ga_module
-from cfb_pin.optim import operators
-from cfb_pin.optim.ga import GASettings, run_ga
-from cfb_pin.optim.operators import first_occurrences, polynomial_mutation, sbx
+from cfb_pin.optim.ga import GASettings, operators, run_ga
+from cfb_pin.optim.ga import run as ga_run
+from cfb_pin.optim.ga.operators import first_occurrences, polynomial_mutation, sbx
 
 LOWER = np.array([20, 70, 60, 40, 0.1, 0.01, 5, 2, 3, 1.2, 0.3])
 UPPER = np.array([60, 120, 110, 90, 3.0, 0.03, 5, 6, 8, 2.0, 0.7])  # b fixed (lower == upper)
@@ -84,7 +84,7 @@ class PymooOperatorsGA(ga_module.ArrayGA):
         _, first = np.unique(X, axis=0, return_index=True)
         unique = np.zeros(len(X), dtype=bool)
         unique[first] = True
-        CV = ga_module._violation(G)
+        CV = ga_module.total_violation(G)
         order = np.lexsort((F, CV, ~unique))[: self.settings.population]
         self.X, self.F, self.G, self.CV = X[order], F[order], G[order], CV[order]
 
@@ -92,7 +92,7 @@ class PymooOperatorsGA(ga_module.ArrayGA):
 def test_the_search_is_unchanged_for_a_seed(small_problem, small_evaluator, monkeypatch):
     settings = GASettings(population=60, generations=80, stall_generations=80)
     lean = run_ga(small_problem, settings=settings, seed=3, evaluator=small_evaluator)
-    monkeypatch.setattr(ga_module, "ArrayGA", PymooOperatorsGA)
+    monkeypatch.setattr(ga_run, "ArrayGA", PymooOperatorsGA)
     before = run_ga(small_problem, settings=settings, seed=3, evaluator=small_evaluator)
     np.testing.assert_array_equal(lean.population, before.population)
     np.testing.assert_array_equal(lean.best_history, before.best_history)
