@@ -219,26 +219,39 @@ def ball_constraints(urdf_text: str) -> tuple[BallConstraint, ...]:
     return tuple(_constraints(read_tree(urdf_text))[1])
 
 
-def branch_drake_urdf(design: Design, *, material: Material | None = None) -> str:
-    """Drake URDF text of one branch (ground welded to the world); see :func:`drake_urdf`."""
-    return drake_urdf(branch_urdf(design, material=material))
+def branch_drake_urdf(design: Design, *, material: Material | None = None, free_length_offset: float = 0.0) -> str:
+    """Drake URDF text of one branch (ground welded to the world); see :func:`drake_urdf`.
+
+    ``free_length_offset`` is delta, mm: the spring's free length is l0 + delta (MODEL.md s. 14).
+    """
+    return drake_urdf(branch_urdf(design, material=material, free_length_offset=free_length_offset))
 
 
 def actuator_drake_urdf(
-    design: Design, *, layout: ActuatorLayout | None = None, material: Material | None = None
+    design: Design,
+    *,
+    layout: ActuatorLayout | None = None,
+    material: Material | None = None,
+    free_length_offset: float = 0.0,
 ) -> str:
     """Drake URDF text of the antagonistic actuator (base welded to the world); see :func:`drake_urdf`."""
-    return drake_urdf(actuator_urdf(design, layout=layout, material=material))
+    return drake_urdf(actuator_urdf(design, layout=layout, material=material, free_length_offset=free_length_offset))
 
 
 def write_drake(
-    design: Design, folder: str | os.PathLike, *, layout: ActuatorLayout | None = None, material: Material | None = None
+    design: Design,
+    folder: str | os.PathLike,
+    *,
+    layout: ActuatorLayout | None = None,
+    material: Material | None = None,
+    free_length_offset: float = 0.0,
 ) -> list[Path]:
     """Write ``cfb_cte.drake.urdf`` and ``vsa.drake.urdf`` into ``folder`` (atomically); return the paths."""
     folder = Path(folder)
+    options = {"material": material, "free_length_offset": free_length_offset}
     return [
-        write_text_atomic(folder / BRANCH_DRAKE_FILE, branch_drake_urdf(design, material=material)),
-        write_text_atomic(folder / ACTUATOR_DRAKE_FILE, actuator_drake_urdf(design, layout=layout, material=material)),
+        write_text_atomic(folder / BRANCH_DRAKE_FILE, branch_drake_urdf(design, **options)),
+        write_text_atomic(folder / ACTUATOR_DRAKE_FILE, actuator_drake_urdf(design, layout=layout, **options)),
     ]
 
 

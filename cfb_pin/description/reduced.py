@@ -67,6 +67,7 @@ class ReducedModel:
         max_torque_error: max |law - closed form| of tau_q over the valid grid points, N m.
         max_stiffness_error: The same for K_q, N m/rad.
         design: The design's parameters (mm, rad, N/mm), for the record.
+        free_length_offset: The spring free-length offset delta the model was built with, mm.
     """
 
     flexion_range: tuple[float, float]
@@ -82,6 +83,7 @@ class ReducedModel:
     max_torque_error: float
     max_stiffness_error: float
     design: dict
+    free_length_offset: float = 0.0
 
     @property
     def degree(self) -> int:
@@ -106,12 +108,12 @@ def evaluate(model: ReducedModel, q, u1, u2) -> tuple[np.ndarray, np.ndarray]:
     return torque, stiffness
 
 
-def _fit(design: Design, flexion_range, tolerance):
+def _fit(design: Design, flexion_range, tolerance, offset):
     nodes = np.cos(np.pi * (np.arange(_DENSE) + 0.5) / _DENSE)
     low, high = flexion_range
     samples = np.sort(0.5 * (low + high) + 0.5 * (high - low) * nodes)
     dense = np.linspace(low, high, _DENSE)
-    curve = branch_curve(design)
+    curve = branch_curve(design, offset)
     fit_tau = nmm_to_nm(curve.torque(samples))
     check_tau = nmm_to_nm(curve.torque(dense))
     for degree in range(2, _MAX_DEGREE + 1):
@@ -135,6 +137,7 @@ def reduced_model(
     u1_axis=DEFAULT_AXIS,
     u2_axis=DEFAULT_AXIS,
     tolerance: float | None = None,
+    free_length_offset: float = 0.0,
 ) -> ReducedModel:
     """Grid and compact law of ``design``'s actuator (see the module docstring).
 
@@ -143,6 +146,7 @@ def reduced_model(
         flexion_range: (d_min, d_max), rad; default the paper workspace [0, 1] rad.
         q_axis, u1_axis, u2_axis: Grid axes, rad (increasing).
         tolerance: Target max |P - tau_B|, N m; default 1e-5 of max |tau_B| on the range.
+        free_length_offset: delta, mm: spring free length l0 + delta (MODEL.md s. 14).
 
     Raises:
         ConfigError: An axis or the range is malformed, or the tolerance cannot be met.
@@ -160,12 +164,12 @@ def reduced_model(
         if values.ndim != 1 or values.size < 2 or not np.all(np.isfinite(values)) or np.any(np.diff(values) <= 0):
             raise ConfigError(f"{name} must be >= 2 increasing finite angles (rad)", key=name, value=axis)
         axes.append(values)
-    curve = branch_curve(design)
+    curve = branch_curve(design, float(free_length_offset))
     scale = float(np.max(np.abs(nmm_to_nm(curve.torque(np.linspace(low, high, 201))))))
     tolerance = 1e-5 * scale if tolerance is None else float(tolerance)
     if not tolerance > 0:
         raise ConfigError(f"tolerance must be > 0 N m, got {tolerance!r}", key="tolerance", value=tolerance)
-    series, fit_error = _fit(design, (float(low), float(high)), tolerance)
+    series, fit_error = _fit(design, (float(low), float(high)), tolerance, float(free_length_offset))
     q, u1, u2 = np.meshgrid(*axes, indexing="ij")
     d1, d2 = u1 - q, q - u2
     inside = (d1 >= low) & (d1 <= high) & (d2 >= low) & (d2 <= high)
@@ -187,6 +191,7 @@ def reduced_model(
         max_torque_error=0.0,
         max_stiffness_error=0.0,
         design=design.to_dict(),
+        free_length_offset=float(free_length_offset),
     )
     law_tau, law_k = evaluate(model, q, u1, u2)
     errors = (np.abs(law_tau - torque)[inside], np.abs(law_k - stiffness)[inside])
@@ -228,6 +233,7 @@ def reduced_to_dict(model: ReducedModel) -> dict:
             "stiffness": grid(model.stiffness),
         },
         "design": model.design,
+        "free_length_offset_mm": model.free_length_offset,
     }
 
 
@@ -252,6 +258,7 @@ def reduced_from_dict(data: dict) -> ReducedModel:
         max_torque_error=law["max_torque_error_on_grid"],
         max_stiffness_error=law["max_stiffness_error_on_grid"],
         design=dict(data.get("design", {})),
+        free_length_offset=float(data.get("free_length_offset_mm", 0.0)),
     )
 
 

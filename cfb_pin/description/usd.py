@@ -259,14 +259,27 @@ def usd_stage(urdf_text: str):
     return stage
 
 
-def actuator_usd(design: Design, *, layout: ActuatorLayout | None = None, material: Material | None = None) -> str:
-    """``vsa.usda`` text of the antagonistic actuator of ``design``."""
-    stage = usd_stage(actuator_urdf(design, layout=layout, material=material))  # keep the stage alive while exporting
+def actuator_usd(
+    design: Design,
+    *,
+    layout: ActuatorLayout | None = None,
+    material: Material | None = None,
+    free_length_offset: float = 0.0,
+) -> str:
+    """``vsa.usda`` text of the antagonistic actuator of ``design`` (spring free length l0 + delta, delta in mm)."""
+    text = actuator_urdf(design, layout=layout, material=material, free_length_offset=free_length_offset)
+    stage = usd_stage(text)  # keep the stage alive while exporting
     return stage.GetRootLayer().ExportToString()
 
 
 def write_usd(
-    design: Design, folder: str | os.PathLike, *, layout: ActuatorLayout | None = None, material: Material | None = None
+    design: Design,
+    folder: str | os.PathLike,
+    *,
+    layout: ActuatorLayout | None = None,
+    material: Material | None = None,
+    free_length_offset: float = 0.0,
 ) -> Path:
     """Write ``vsa.usda`` into ``folder`` (atomically); return its path."""
-    return write_text_atomic(Path(folder) / USD_FILE, actuator_usd(design, layout=layout, material=material))
+    text = actuator_usd(design, layout=layout, material=material, free_length_offset=free_length_offset)
+    return write_text_atomic(Path(folder) / USD_FILE, text)

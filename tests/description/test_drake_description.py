@@ -139,3 +139,14 @@ def test_unsupported_loops_are_refused():
     tilted = branch_urdf(TABLE_II).replace('<axis xyz="0 0 1" />\n    <link1', '<axis xyz="1 0 0" />\n    <link1')
     with pytest.raises(UrdfError, match="planar"):
         drake_urdf(tilted)
+
+
+def test_free_length_offset_reaches_the_drake_spring():
+    delta = 0.8  # mm
+    model = build_plant(branch_drake_urdf(TABLE_II, free_length_offset=delta))
+    plain = build_plant(branch_drake_urdf(TABLE_II))
+    assert model.springs[0].free_length() == pytest.approx(plain.springs[0].free_length() + 1e-3 * delta, rel=1e-14)
+    plant = model.plant
+    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
+    energy = plant.CalcPotentialEnergy(plant.CreateDefaultContext())  # installed pose: stretch = -delta
+    assert energy == pytest.approx(0.5 * 1e3 * TABLE_II.k * (1e-3 * delta) ** 2, rel=1e-9)

@@ -90,3 +90,18 @@ def test_bad_inputs_are_refused():
         reduced_model(TABLE_II, flexion_range=(1.0, 0.0))
     with pytest.raises(ConfigError, match="reaches"):
         reduced_model(TABLE_II, tolerance=1e-30)
+
+
+def test_free_length_offset_changes_the_law_like_the_closed_form():
+    from cfb_pin.model.antagonistic import branch_curve
+
+    delta = 0.5  # mm
+    shifted = reduced_model(
+        TABLE_II, free_length_offset=delta, q_axis=(0.0, 0.3), u1_axis=(0.5, 0.9), u2_axis=(-0.4, 0.0)
+    )
+    assert shifted.free_length_offset == delta
+    curve = branch_curve(TABLE_II, delta)
+    q, u1, u2 = 0.2, 0.7, -0.1
+    exact = nmm_to_nm(curve.torque(u1 - q) - curve.torque(q - u2))
+    assert float(evaluate(shifted, q, u1, u2)[0]) == pytest.approx(float(exact), abs=shifted.torque_bound)
+    assert abs(float(exact) - float(nmm_to_nm(output_torque(TABLE_II, u1, u2, q)))) > 100 * shifted.torque_bound
