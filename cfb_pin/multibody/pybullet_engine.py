@@ -76,6 +76,10 @@ def _quiet():
 
 
 def _pybullet():
+    """The pybullet module (its import banner silenced on the first import)."""
+    module = sys.modules.get("pybullet")
+    if module is not None:
+        return module
     with _quiet():
         return require("pybullet")
 
@@ -246,9 +250,12 @@ def link_point(model: PybulletModel, link: int, frame: np.ndarray) -> np.ndarray
         pose = pose @ np.linalg.inv(_inertial_frame(p, model.body, -1, model.client))
     else:
         state = p.getLinkState(model.body, link, computeForwardKinematics=True, physicsClientId=model.client)
+        rotation = np.reshape(p.getMatrixFromQuaternion(state[5]), (3, 3))
+        frame = np.asarray(frame, dtype=float)
+        if frame.shape == (3,):
+            return rotation @ frame + state[4]
         pose = np.eye(4)
-        pose[:3, :3] = np.array(p.getMatrixFromQuaternion(state[5])).reshape(3, 3)
-        pose[:3, 3] = state[4]
+        pose[:3, :3], pose[:3, 3] = rotation, state[4]
     frame = np.asarray(frame, dtype=float)
     return pose[:3, :3] @ frame + pose[:3, 3] if frame.shape == (3,) else pose @ frame
 
