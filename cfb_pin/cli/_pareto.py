@@ -61,8 +61,10 @@ def _print_summary(result, summary: dict, seconds: float) -> None:
     )
 
 
-def run_pareto_command(config, out: Path, resume: bool, compare_scan: Path | None, quick: bool, progress: bool) -> int:
-    """Run ``--pareto`` with the run configuration; returns the exit status (0: a front was written)."""
+def run_pareto_command(config, target, resume: bool, compare_scan: Path | None, quick: bool, progress: bool) -> int:
+    """Run ``--pareto`` into an :class:`~cfb_pin.io.folder.OutputFolder` (the stage files as they finish, the
+    front's files staged and committed together); returns the exit status (0: a front was written)."""
+    out = target.path
     from ..io.pareto_file import load_scan_designs, write_pareto
     from ..model.design import TABLE_II
     from ..optim.pareto import ParetoSettings, run_pareto
@@ -117,7 +119,9 @@ def run_pareto_command(config, out: Path, resume: bool, compare_scan: Path | Non
         "seed": config.seed,
         "selection": config.selection.to_dict(),
     }
-    paths = write_pareto(out, result, problem, summary, settings=settings_record, extra=extra)
+    paths = target.publish(
+        lambda stage: write_pareto(stage, result, problem, summary, settings=settings_record, extra=extra)
+    )
     _print_summary(result, summary, time.perf_counter() - start)
     print(f"wrote {len(paths)} files to {out}/ (pareto.json, front.csv/.md, pareto_*.png/.pdf)")
     if result.failures:

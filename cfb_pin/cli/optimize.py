@@ -491,8 +491,8 @@ def main(argv=None) -> int:
         if args.pareto:
             from ._pareto import run_pareto_command
 
-            with OutputFolder(out, "python -m cfb_pin.optimize --pareto") as folder:  # one writer at a time
-                return run_pareto_command(config, folder.path, args.resume, args.compare_scan, args.quick, progress)
+            with OutputFolder(out, "python -m cfb_pin.optimize --pareto") as folder:  # locked, files staged
+                return run_pareto_command(config, folder, args.resume, args.compare_scan, args.quick, progress)
         with OutputFolder(out, "python -m cfb_pin.optimize" + (" --scan" if args.scan else "")) as folder:
             from ..io.results import check_folder_kind
 

@@ -52,7 +52,9 @@ def test_the_folder_holds_the_front_with_named_designs_and_quality_figures(folde
     root, status = folders
     assert status == 0
     document = load_pareto(root / "pareto")
-    assert set(document["files"]) == {p.name for p in (root / "pareto").iterdir() if p.is_file()}
+    shown = {p.name for p in (root / "pareto").iterdir() if p.is_file() and not p.name.startswith(".")}
+    assert set(document["files"]) == shown  # the folder's lock and manifest are its own dot files
+    assert (root / "pareto" / ".cfb_pin-manifest.json").is_file()
     for point in document["points"]:
         assert list(point["design"]) == list(PARAMETER_NAMES)
         assert {"E_T", "max_torque_error", "I_mean", "M", "d_G", "J"} <= set(point["metrics"])
