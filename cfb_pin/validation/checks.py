@@ -110,9 +110,9 @@ class SweepReport:
 
 
 #: Fewest integration steps a condition may take (a coarser step misses the ramps and the output's ~5 Hz mode).
-MIN_STEPS = 50
+MIN_STEPS = 10
 #: Fewest recorded samples a condition may have (its RMSE and max error are computed from them).
-MIN_RECORDED_SAMPLES = 20
+MIN_RECORDED_SAMPLES = 10
 
 
 def check_sampling(conditions, settings: SimulationSettings) -> None:

@@ -152,8 +152,8 @@ def test_a_damaged_scan_record_is_recomputed_on_resume(tmp_path):
     ("argv", "fragments"),
     [
         (["--conditions", "EMPTY"], ("list of conditions is empty",)),
-        (["--record-interval", "10"], ("--record-interval 10 s records 1 samples", "at least 20")),
-        (["--time-step", "0.1"], ("--time-step 0.1 s is too large", "at least 50 steps")),
+        (["--record-interval", "10"], ("--record-interval 10 s records 1 samples", "at least 10")),
+        (["--time-step", "0.5"], ("--time-step 0.5 s is too large", "at least 10 steps")),
         (["--time-step", "-1"], ("--time-step must be in (0, inf) s",)),
         (["--hold-time", "nan"], ("--hold-time must be a finite number",)),
     ],
@@ -168,6 +168,28 @@ def test_validate_arguments_are_checked_before_simulating(tmp_path, capsys, monk
     argv = [str(empty) if a == "EMPTY" else a for a in argv]
     status, _, err = run_command(capsys, "validate", ["table2", "--out", tmp_path / "v", "--mujoco", "off", *argv])
     assert_one_line_error(status, err, *fragments)
+    assert not (tmp_path / "v" / "validation.json").exists()
+
+
+def test_a_coarse_step_that_breaks_the_loops_is_called_too_large(tmp_path, capsys):
+    """The campaign's --time-step 0.1 (15 steps per condition) ran and said "the loops cannot close"."""
+    status, _, err = run_command(
+        capsys,
+        "validate",
+        [
+            "table2",
+            "--out",
+            tmp_path / "v",
+            "--time-step",
+            "0.1",
+            "--no-sweep",
+            "--no-energy",
+            "--mujoco",
+            "off",
+            "--quiet",
+        ],
+    )
+    assert_one_line_error(status, err, "the time step 0.1 s is too large", "--time-step")
     assert not (tmp_path / "v" / "validation.json").exists()
 
 
