@@ -3,20 +3,14 @@
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
+from .._toml import read_toml
 from ..errors import ConfigError
 from ..model.design import PARAMETER_NAMES
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = [
     "TOLERANCE_NAMES",
@@ -214,15 +208,5 @@ def load_tolerances(path) -> ToleranceSpec:
     Raises:
         ConfigError: Unreadable file, invalid TOML or an invalid spec; the message names the file and key.
     """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(
-            f"Cannot read the tolerance file '{path}': {exc.strerror or exc}", key="tolerances", value=str(path)
-        ) from exc
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"'{path}' is not valid TOML: {exc}", key="tolerances", value=str(path)) from exc
+    data = read_toml(path, "tolerance file", "tolerances")
     return tolerances_from_dict(data, str(path))

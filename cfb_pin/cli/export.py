@@ -64,34 +64,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="distance of each branch plane from the output plane, mm: branch 1 at +offset, "
         "branch 2 at -offset (default: %(default)s)",
     )
-    layout.add_argument(
-        "--output-radius",
-        type=float,
-        default=None,
-        metavar="MM",
-        help="radius of the output disc, mm (default: gear pitch radius l4/2)",
-    )
-    layout.add_argument(
-        "--output-thickness",
-        type=float,
-        default=None,
-        metavar="MM",
-        help="thickness of the output disc, mm (default: link thickness t)",
-    )
-    layout.add_argument(
-        "--oldham-radius",
-        type=float,
-        default=None,
-        metavar="MM",
-        help="radius of each Oldham disc and hub, mm (default: b/2)",
-    )
-    layout.add_argument(
-        "--oldham-thickness",
-        type=float,
-        default=None,
-        metavar="MM",
-        help="thickness of each Oldham disc and hub, mm (default: t)",
-    )
+    for flag, default_text in (
+        ("--output-radius", "radius of the output disc, mm (default: gear pitch radius l4/2)"),
+        ("--output-thickness", "thickness of the output disc, mm (default: link thickness t)"),
+        ("--oldham-radius", "radius of each Oldham disc and hub, mm (default: b/2)"),
+        ("--oldham-thickness", "thickness of each Oldham disc and hub, mm (default: t)"),
+    ):
+        layout.add_argument(flag, type=float, default=None, metavar="MM", help=default_text)
     layout.add_argument(
         "--output-damping",
         type=float,

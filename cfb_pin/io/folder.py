@@ -5,7 +5,6 @@ from __future__ import annotations
 import contextlib
 import errno
 import fcntl
-import hashlib
 import json
 import os
 import shutil
@@ -16,6 +15,7 @@ import threading
 import time
 from pathlib import Path
 
+from .._digest import file_sha256
 from ..errors import FolderError, FolderLockedError
 from .atomic import write_json_atomic
 
@@ -163,14 +163,6 @@ class FolderLock:
         self.release()
 
 
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as stream:
-        for block in iter(lambda: stream.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def _read_manifest(folder: Path) -> dict:
     try:
         manifest = json.loads((folder / MANIFEST_FILE).read_text(encoding="utf-8"))
@@ -260,7 +252,7 @@ class OutputFolder:
         """
         staged = sorted(p for p in self.staging.rglob("*") if p.is_file())
         relative = [p.relative_to(self.staging) for p in staged]
-        manifest = {str(r): _sha256(p) for r, p in zip(relative, staged)}
+        manifest = {str(r): file_sha256(p) for r, p in zip(relative, staged)}
         previous = _read_manifest(self.path)
         for r in relative:  # folders first, so nothing can fail between the renames
             (self.path / r).parent.mkdir(parents=True, exist_ok=True)
@@ -323,7 +315,7 @@ def verify_folder(folder) -> None:
     for name, digest in _read_manifest(folder).items():
         path = folder / name
         try:
-            actual = _sha256(path)
+            actual = file_sha256(path)
         except OSError as exc:
             if exc.errno != errno.ENOENT:
                 raise FolderError(f"cannot read {path}: {exc.strerror or exc}", folder=folder) from exc

@@ -121,52 +121,41 @@ def parameter_table(
         problem: The design problem (bounds).
         weight_range: Range text of w_I and w_M (e.g. ``[0, 0.5], step 0.1`` for a scan).
     """
-    rows = [
-        dict(
-            parameter="Torque weight",
-            symbol=r"$w_T$",
-            name="w_T",
-            unit="-",
-            range=r"w_T = 1 - w_I - w_M >= 0",
-            value=weights.torque,
-            text=f"{weights.torque:.4f}",
-        ),
-        dict(
-            parameter="Inertia weight",
-            symbol=r"$w_I$",
-            name="w_I",
-            unit="-",
-            range=weight_range,
-            value=weights.inertia,
-            text=f"{weights.inertia:.4f}",
-        ),
-        dict(
-            parameter="Mass weight",
-            symbol=r"$w_M$",
-            name="w_M",
-            unit="-",
-            range=weight_range,
-            value=weights.mass,
-            text=f"{weights.mass:.4f}",
-        ),
-    ]
+    rows = _weight_rows(weights, weight_range)
     for name in PARAMETER_NAMES:
         label, symbol, plain, decimals = _ROWS[name]
         value = getattr(design, name)
         rows.append(
-            dict(
-                parameter=label,
-                symbol=symbol,
-                name=plain,
-                unit=PARAMETER_UNITS[name],
-                range=_range(problem, name),
-                value=value,
-                text=f"{value:.{decimals}f}",
-            )
+            _row(label, symbol, plain, PARAMETER_UNITS[name], _range(problem, name), value, f"{value:.{decimals}f}")
         )
-    computed = [
+    for label, symbol, plain, unit, value, text in _computed(design, evaluation, problem.material.density):
+        text = text if text is not None else f"{value:.0f}"
+        rows.append(_row(label, symbol, plain, unit, "Computed", float(value), text))
+    return rows
+
+
+def _row(parameter: str, symbol: str, name: str, unit: str, range_text: str, value, text: str) -> dict:
+    return dict(parameter=parameter, symbol=symbol, name=name, unit=unit, range=range_text, value=value, text=text)
+
+
+def _weight_rows(weights: Weights, weight_range: str) -> list[dict]:
+    """w_T (1 - w_I - w_M), then w_I and w_M over ``weight_range``."""
+    rows = []
+    for label, name, value in (
+        ("Torque", "T", weights.torque),
+        ("Inertia", "I", weights.inertia),
+        ("Mass", "M", weights.mass),
+    ):
+        range_text = r"w_T = 1 - w_I - w_M >= 0" if name == "T" else weight_range
+        rows.append(_row(f"{label} weight", rf"$w_{name}$", f"w_{name}", "-", range_text, value, f"{value:.4f}"))
+    return rows
+
+
+def _computed(design: Design, evaluation: Evaluation, density: float) -> list[tuple]:
+    """(label, LaTeX symbol, plain symbol, unit, value, text or None for 0 decimals) of the computed rows."""
+    return [
         ("Total mass", r"$M_{tot}$", "M", "g", evaluation.M, f"{evaluation.M:.1f}"),
-        ("Gear inertia", r"$I_g$", "I_g", "g mm^2", gear_inertia(design, problem.material.density), None),
+        ("Gear inertia", r"$I_g$", "I_g", "g mm^2", gear_inertia(design, density), None),
         ("Torque RMSE", r"$E_T$", "E_T", "N mm", evaluation.E_T, f"{evaluation.E_T:.4f}"),
         (
             "Max torque error",
@@ -187,19 +176,6 @@ def parameter_table(
         ("Mean COM offset", r"$d_G$", "d_G", "mm", evaluation.d_G, f"{evaluation.d_G:.3f}"),
         ("Objective", r"$J$", "J", "-", evaluation.J, f"{evaluation.J:.6f}"),
     ]
-    for label, symbol, plain, unit, value, text in computed:
-        rows.append(
-            dict(
-                parameter=label,
-                symbol=symbol,
-                name=plain,
-                unit=unit,
-                range="Computed",
-                value=float(value),
-                text=text if text is not None else f"{value:.0f}",
-            )
-        )
-    return rows
 
 
 def table_markdown(rows: list[dict]) -> str:

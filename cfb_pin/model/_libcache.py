@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import atexit
-import hashlib
 import os
 import shutil
 import tempfile
 import warnings
 from pathlib import Path
 
+from .._digest import file_sha256
 from ..errors import ConfigError
 
 __all__ = ["CacheWarning", "library_folder", "is_verified", "store_library"]
@@ -82,19 +82,11 @@ def _fallback(folder: Path, reason: str) -> tuple[Path, bool]:
     return _private_folder(), False
 
 
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as stream:
-        for block in iter(lambda: stream.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def is_verified(library: Path) -> bool:
     """Whether ``library`` exists and matches the SHA-256 recorded beside it (``<library>.sha256``)."""
     try:
         recorded = Path(f"{library}{_HASH_SUFFIX}").read_text(encoding="ascii").strip()
-        return recorded == _sha256(library)
+        return recorded == file_sha256(library)
     except (OSError, UnicodeDecodeError):
         return False
 
@@ -107,7 +99,7 @@ def store_library(partial: Path, library: Path) -> Path:
     """
     from ..io.atomic import write_text_atomic
 
-    digest = _sha256(partial)
+    digest = file_sha256(partial)
     os.replace(partial, library)
     write_text_atomic(f"{library}{_HASH_SUFFIX}", digest + "\n")
     return library

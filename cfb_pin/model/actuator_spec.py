@@ -17,23 +17,17 @@ from __future__ import annotations
 
 import math
 import os
-import sys
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
-from pathlib import Path
 
 import numpy as np
 
 from .._checks import POSITIVE, Interval, check_integer, check_number, check_table
+from .._toml import read_toml
 from ..errors import ConfigError
 from ..units import nm_to_nmm
 from .problem import Problem
 from .target import PolynomialTarget, Workspace
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = [
     "STIFFNESS_UNITS",
@@ -266,15 +260,5 @@ def load_actuator_spec(path: str | os.PathLike) -> ActuatorSpec:
     Raises:
         ConfigError: Unreadable file, invalid TOML (the message gives line and column) or an invalid spec.
     """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(
-            f"Cannot read the actuator spec '{path}': {exc.strerror or exc}", key="actuator-spec", value=str(path)
-        ) from exc
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"'{path}' is not valid TOML: {exc}", key="actuator-spec", value=str(path)) from exc
+    data = read_toml(path, "actuator spec", "actuator-spec")
     return spec_from_dict(data, str(path))

@@ -16,23 +16,19 @@ between runs); failed rows are run again.
 
 from __future__ import annotations
 
-import hashlib
-import json
-import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import ConfigError
+from .._digest import json_digest
 from ..executor import ExecutorSettings, TaskFailure, run_tasks
-from ..io.atomic import json_ready, read_json, write_json_atomic
-from ..model.evaluator import BatchEvaluator
+from ..io.atomic import json_ready, write_json_atomic
 from ..model.problem import Problem
 from .catalogue_spec import CatalogueRow
-from .ga import GASettings
-from .polish import PolishSettings
 from .protocol import run_protocol, weights_seed
+from .resumable import BatchInterrupted, ProtocolJob, check_batch_folder, load_record, run_protocol_job
+from .settings import GASettings, PolishSettings
 
 __all__ = ["ROWS_FOLDER", "CatalogueEntry", "CatalogueResult", "CatalogueInterrupted", "run_catalogue"]
 
@@ -122,7 +118,7 @@ class CatalogueResult:
         return tuple(e for e in self.entries if not e.ok)
 
 
-class CatalogueInterrupted(KeyboardInterrupt):
+class CatalogueInterrupted(BatchInterrupted):
     """The catalogue was interrupted; every finished row is on disk.
 
     Attributes:
@@ -132,39 +128,12 @@ class CatalogueInterrupted(KeyboardInterrupt):
     """
 
     def __init__(self, finished: int, total: int, folder: Path):
-        super().__init__(
-            f"catalogue interrupted with {finished} of {total} rows finished (kept in {folder / ROWS_FOLDER}); "
-            f"run again with --resume to continue"
-        )
-        self.finished, self.total, self.folder = finished, total, folder
+        super().__init__("catalogue", "rows", finished, total, folder, kept_in=folder / ROWS_FOLDER)
 
 
-@dataclass(frozen=True)
-class _RowJob:
-    """One row as a plain-data task: everything a worker needs to rebuild and optimize it."""
-
-    id: str
-    problem: Problem
-    seed: int
-    fingerprint_hash: str
-    ga: GASettings
-    polish: PolishSettings
-
-
-_CACHE = threading.local()  # per worker thread: the last row's compiled evaluator
-
-
-def _run_row(job: _RowJob) -> dict:
+def _run_row(job: ProtocolJob) -> dict:
     """GA + IPOPT for one row (runs wherever the executor puts it); the caller writes the files."""
-    cached = getattr(_CACHE, "evaluator", None)
-    if cached is None or cached[0] != job.problem:
-        cached = _CACHE.evaluator = (job.problem, BatchEvaluator(job.problem, threads=1))
-    run = run_protocol(job.problem, ga_settings=job.ga, polish_settings=job.polish, seed=job.seed, evaluator=cached[1])
-    return json_ready({"id": job.id, "fingerprint": job.fingerprint_hash, **run.to_dict()})
-
-
-def _digest(document: dict) -> str:
-    return hashlib.sha256(json.dumps(json_ready(document), sort_keys=True).encode()).hexdigest()[:16]
+    return run_protocol_job(job, run_protocol)
 
 
 def _shared_settings(problem: Problem, ga: GASettings, polish: PolishSettings, seed: int) -> dict:
@@ -179,42 +148,6 @@ def _shared_settings(problem: Problem, ga: GASettings, polish: PolishSettings, s
             "seed": int(seed),
         }
     )
-
-
-def _check_folder(folder: Path, shared: dict, resume: bool) -> None:
-    marker = folder / _SETTINGS_FILE
-    if not marker.exists():
-        if (folder / ROWS_FOLDER).exists():
-            raise ConfigError(
-                f"{folder} holds rows but no {_SETTINGS_FILE}; choose another output folder",
-                key="out",
-                value=str(folder),
-            )
-        return
-    if not resume:
-        raise ConfigError(
-            f"{folder} already holds a catalogue: pass --resume (resume=True) to continue it, or "
-            f"choose another output folder",
-            key="out",
-            value=str(folder),
-        )
-    stored = read_json(marker)
-    if stored != shared:
-        differing = sorted(k for k in set(stored) | set(shared) if stored.get(k) != shared.get(k))
-        raise ConfigError(
-            f"{folder} holds a catalogue with other settings ({', '.join(differing)} differ); choose "
-            f"another output folder",
-            key="out",
-            value=str(folder),
-        )
-
-
-def _load(path: Path, digest: str) -> dict | None:
-    try:
-        record = read_json(path)
-    except (OSError, ValueError):
-        return None
-    return record if isinstance(record, dict) and record.get("fingerprint") == digest else None
 
 
 def run_catalogue(
@@ -255,17 +188,20 @@ def run_catalogue(
     start = time.perf_counter()
     folder = Path(folder)
     shared = _shared_settings(problem, ga_settings, polish_settings, seed)
-    _check_folder(folder, shared, resume)
+    started = (folder / ROWS_FOLDER).exists()
+    check_batch_folder(folder, _SETTINGS_FILE, shared, resume, what="catalogue", started=started, items="rows")
     jobs = []
     for row in rows:  # every row is checked before anything runs
         row_problem = row.problem(problem)
         row_seed = weights_seed(seed if row.seed is None else row.seed, row_problem.weights)
-        digest = _digest({"shared": shared, "problem": row_problem.to_dict(), "seed": row_seed, "id": row.id})
-        jobs.append(_RowJob(row.id, row_problem, row_seed, digest, ga_settings, polish_settings))
+        digest = json_digest(
+            json_ready({"shared": shared, "problem": row_problem.to_dict(), "seed": row_seed, "id": row.id})
+        )
+        jobs.append(ProtocolJob("id", row.id, row_problem, row_seed, digest, ga_settings, polish_settings))
     write_json_atomic(folder / _SETTINGS_FILE, shared)
     entries = {}
     for row, job in zip(rows, jobs):
-        record = _load(folder / ROWS_FOLDER / row.id / "row.json", job.fingerprint_hash)
+        record = load_record(folder / ROWS_FOLDER / row.id / "row.json", job.fingerprint_hash)
         if record is not None:
             entries[row.id] = CatalogueEntry(row, job.problem, job.seed, record, computed=False)
     pending = [(row, job) for row, job in zip(rows, jobs) if row.id not in entries]
@@ -282,10 +218,17 @@ def run_catalogue(
 
     try:
         run_tasks(
-            _run_row, [job for _, job in pending], executor, on_result=store, label="catalogue", progress=progress
+            _run_row,
+            [job for _, job in pending],
+            executor,
+            on_result=store,
+            label="catalogue",
+            progress=progress,
         )
     except KeyboardInterrupt:
-        finished = sum(_load(folder / ROWS_FOLDER / j.id / "row.json", j.fingerprint_hash) is not None for j in jobs)
+        finished = sum(
+            load_record(folder / ROWS_FOLDER / j.name / "row.json", j.fingerprint_hash) is not None for j in jobs
+        )
         raise CatalogueInterrupted(finished, len(jobs), folder) from None
     return CatalogueResult(
         entries=tuple(entries[row.id] for row in rows),

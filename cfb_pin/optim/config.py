@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import math
 import os
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from .._checks import check_table
+from .._toml import read_toml
 from ..errors import ConfigError, DataFileError, DesignError
 from ..executor import ExecutorSettings
 from ..model.design import PARAMETER_NAMES, Bounds
@@ -32,11 +32,6 @@ from ..model.target import (
 )
 from .pareto import ParetoSettings
 from .settings import GASettings, PolishSettings, ScanSettings, SelectionSettings
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = [
     "RunConfig",
@@ -393,22 +388,7 @@ def load_config(path: str | os.PathLike, base: RunConfig | None = None) -> RunCo
         ConfigError: Missing/unreadable file, invalid TOML, or an invalid configuration.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(
-            f"Cannot read the configuration file '{path}': {exc.strerror or exc}", key="config", value=str(path)
-        ) from exc
-    except UnicodeDecodeError as exc:
-        raise ConfigError(
-            f"'{path}' is not a TOML file: byte {exc.start} is not UTF-8 text ({exc.reason})",
-            key="config",
-            value=str(path),
-        ) from exc
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"'{path}' is not valid TOML: {exc}", key="config", value=str(path)) from exc
+    data = read_toml(path, "configuration file", "config")
     try:
         return config_from_dict(data, base, root=path.parent)
     except DataFileError:

@@ -15,21 +15,20 @@ fingerprint matches the scan's.
 
 from __future__ import annotations
 
-import hashlib
-import json
-import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import BatchError, ConfigError
+from .._digest import json_digest
+from ..errors import BatchError
 from ..executor import ExecutorSettings, TaskFailure, run_tasks
-from ..io.atomic import json_ready, read_json, write_json_atomic
+from ..io.atomic import json_ready, write_json_atomic
 from ..model.design import Design
-from ..model.evaluator import BatchEvaluator, evaluate
+from ..model.evaluator import evaluate
 from ..model.objective import METRIC_NAMES
 from ..model.problem import Problem, Weights
-from .protocol import TORQUE_ONLY_WEIGHTS, run_protocol, torque_only_problem, weights_seed
+from .protocol import TORQUE_ONLY_WEIGHTS, torque_only_problem, weights_seed
+from .resumable import BatchInterrupted, ProtocolJob, check_batch_folder, load_record, run_protocol_job
 from .selection import DesignComparison, Selection, compare_designs, select_compromise
 from .settings import GASettings, PolishSettings, ScanSettings, SelectionSettings
 
@@ -97,10 +96,6 @@ def scan_fingerprint(
     )
 
 
-def _hash(fingerprint: dict) -> str:
-    return hashlib.sha256(json.dumps(fingerprint, sort_keys=True).encode()).hexdigest()[:16]
-
-
 @dataclass(frozen=True)
 class ScanEntry:
     """One finished combination, as stored on disk.
@@ -155,7 +150,7 @@ class ScanResult:
     seconds: float = field(compare=False)
 
 
-class ScanInterrupted(KeyboardInterrupt):
+class ScanInterrupted(BatchInterrupted):
     """The scan was interrupted; every finished combination is on disk.
 
     Attributes:
@@ -165,56 +160,13 @@ class ScanInterrupted(KeyboardInterrupt):
     """
 
     def __init__(self, finished: int, total: int, folder: Path):
-        super().__init__(
-            f"scan interrupted with {finished} of {total} combinations finished (kept in {folder}); "
-            f"run again with --resume to continue"
-        )
-        self.finished, self.total, self.folder = finished, total, folder
-
-
-@dataclass(frozen=True)
-class _Job:
-    """One combination as a plain-data task: everything a worker needs to rebuild and optimize it."""
-
-    name: str
-    problem: Problem
-    weights: Weights
-    seed: int
-    fingerprint_hash: str
-    ga: GASettings
-    polish: PolishSettings
-
-
-_CACHE = threading.local()  # per worker thread: {problem: BatchEvaluator}, compiled on first use
-
-
-def _evaluator(problem: Problem) -> BatchEvaluator:
-    evaluators = _CACHE.__dict__.setdefault("evaluators", {})
-    if problem not in evaluators:
-        evaluators[problem] = BatchEvaluator(problem, threads=1)
-    return evaluators[problem]
-
-
-def _run_job(job: _Job) -> dict:
-    """Optimize one combination (runs wherever the executor puts it); the caller writes the record."""
-    run = run_protocol(
-        job.problem,
-        weights=job.weights,
-        ga_settings=job.ga,
-        polish_settings=job.polish,
-        seed=job.seed,
-        evaluator=_evaluator(job.problem),
-    )
-    return json_ready({"name": job.name, "fingerprint": job.fingerprint_hash, **run.to_dict()})
+        super().__init__("scan", "combinations", finished, total, folder)
 
 
 def _load(path: Path, fingerprint_hash: str) -> dict | None:
     """A finished combination's record, or None if missing, damaged, incomplete or of another scan (recomputed)."""
-    try:
-        record = read_json(path)
-    except (OSError, ValueError):
-        return None
-    if not isinstance(record, dict) or record.get("fingerprint") != fingerprint_hash:
+    record = load_record(path, fingerprint_hash)
+    if record is None:
         return None
     try:
         entry = ScanEntry.from_record(record)
@@ -223,61 +175,34 @@ def _load(path: Path, fingerprint_hash: str) -> dict | None:
     return record if all(isinstance(entry.metrics.get(k), (int, float)) for k in METRIC_NAMES) else None
 
 
-def _check_folder(scan_folder: Path, fingerprint: dict, resume: bool) -> None:
-    marker = scan_folder / _FINGERPRINT_FILE
-    if marker.exists():
-        if not resume:
-            raise ConfigError(
-                f"{scan_folder} already holds a scan: pass --resume (resume=True) to continue it, or "
-                f"choose another output folder",
-                key="out",
-                value=str(scan_folder),
-            )
-        stored = read_json(marker, expect=dict, what="scan fingerprint file")
-        if stored != fingerprint:
-            differing = sorted(k for k in set(stored) | set(fingerprint) if stored.get(k) != fingerprint.get(k))
-            raise ConfigError(
-                f"{scan_folder} holds a scan with other settings ({', '.join(differing)} differ); "
-                f"choose another output folder",
-                key="out",
-                value=str(scan_folder),
-            )
-    elif any(scan_folder.glob("*.json")):
-        raise ConfigError(
-            f"{scan_folder} holds files but no {_FINGERPRINT_FILE}; choose another output folder",
-            key="out",
-            value=str(scan_folder),
-        )
-
-
-def _jobs(problem, scan_settings, ga_settings, polish_settings, seed, digest) -> list[_Job]:
+def _jobs(problem, scan_settings, ga_settings, polish_settings, seed, digest) -> list[ProtocolJob]:
     """The combinations in grid order, the torque-only design first."""
     jobs = [
-        _Job(
+        ProtocolJob(
+            "name",
             combination_name(w),
             problem.replace(weights=w),
-            w,
             weights_seed(seed, w),
             digest,
             ga_settings,
             polish_settings,
+            weights=w,
         )
         for w in weight_grid(scan_settings)
     ]
     if scan_settings.torque_only:
         seed_t = weights_seed(seed, TORQUE_ONLY_WEIGHTS, tag=1)
-        jobs.insert(
-            0,
-            _Job(
-                TORQUE_ONLY_NAME,
-                torque_only_problem(problem),
-                TORQUE_ONLY_WEIGHTS,
-                seed_t,
-                digest,
-                ga_settings,
-                polish_settings,
-            ),
+        job = ProtocolJob(
+            "name",
+            TORQUE_ONLY_NAME,
+            torque_only_problem(problem),
+            seed_t,
+            digest,
+            ga_settings,
+            polish_settings,
+            weights=TORQUE_ONLY_WEIGHTS,
         )
+        jobs.insert(0, job)
     return jobs
 
 
@@ -319,8 +244,9 @@ def run_scan(
     folder = Path(folder)
     scan_folder = folder / SCAN_FOLDER
     fingerprint = scan_fingerprint(problem, ga_settings, polish_settings, scan_settings, seed)
-    digest = _hash(fingerprint)
-    _check_folder(scan_folder, fingerprint, resume)
+    digest = json_digest(fingerprint)
+    started = any(scan_folder.glob("*.json"))
+    check_batch_folder(scan_folder, _FINGERPRINT_FILE, fingerprint, resume, what="scan", started=started, items="files")
     write_json_atomic(scan_folder / _FINGERPRINT_FILE, fingerprint)
     jobs = _jobs(problem, scan_settings, ga_settings, polish_settings, seed, digest)
     records = {job.name: _load(scan_folder / f"{job.name}.json", digest) for job in jobs}
@@ -333,7 +259,7 @@ def run_scan(
             records[record["name"]] = record
 
     try:
-        outcomes = run_tasks(_run_job, pending, executor, on_result=store, label="scan", progress=progress)
+        outcomes = run_tasks(run_protocol_job, pending, executor, on_result=store, label="scan", progress=progress)
     except KeyboardInterrupt:
         finished = sum(_load(scan_folder / f"{job.name}.json", digest) is not None for job in jobs)
         raise ScanInterrupted(finished, len(jobs), scan_folder) from None

@@ -24,7 +24,7 @@ from ..model.antagonistic import reference_response
 from ..model.conditions import Condition, default_conditions
 from ..model.design import Design
 from ..multibody.integrate import SimulationSettings
-from .models import ActuatorModel, actuator_model
+from .models import MultibodyActuator, actuator_model
 from .responses import simulate_condition
 
 __all__ = [
@@ -106,7 +106,7 @@ class CrossEngineReport:
         }
 
 
-def initial_state(actuator: ActuatorModel, condition: Condition) -> tuple[dict, dict]:
+def initial_state(actuator: MultibodyActuator, condition: Condition) -> tuple[dict, dict]:
     """Pinocchio's closed initial state of ``condition`` as ``({joint: q}, {joint: v})`` (rad, m, rad/s, m/s)."""
     q0, v0 = actuator.initial_state(condition)
     names = actuator.loop_model.model.names[1:]

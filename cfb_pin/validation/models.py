@@ -25,7 +25,7 @@ from ..units import nm_to_nmm
 __all__ = [
     "CARRIER_JOINTS",
     "OUTPUT_JOINT",
-    "ActuatorModel",
+    "MultibodyActuator",
     "actuator_model",
     "BranchModel",
     "branch_model",
@@ -35,8 +35,12 @@ __all__ = [
 
 
 @dataclass(frozen=True)
-class ActuatorModel:
-    """The antagonistic actuator as a constrained Pinocchio system.
+class MultibodyActuator:
+    """The antagonistic actuator as a multibody system: its URDF read into Pinocchio, loops closed (SI).
+
+    Not to be confused with the analytic actuator model (:mod:`cfb_pin.model.antagonistic`, mm, N mm), the
+    file's layout choices (:class:`~cfb_pin.description.parts.ActuatorLayout`) or the actuator-level
+    requirements (:class:`~cfb_pin.model.actuator_spec.ActuatorSpec`).
 
     Attributes:
         design: The branch design.
@@ -72,7 +76,7 @@ class ActuatorModel:
 
 def actuator_model(
     design: Design, layout: ActuatorLayout | None = None, *, damping=None, material: Material | None = None
-) -> ActuatorModel:
+) -> MultibodyActuator:
     """Build the actuator system of ``design``.
 
     Args:
@@ -86,7 +90,7 @@ def actuator_model(
     layout = ActuatorLayout() if layout is None else layout
     loop_model = load_model(actuator_urdf(design, layout=layout, material=material))
     system = ConstrainedSystem.from_loop_model(loop_model, damping=damping)
-    return ActuatorModel(design=design, layout=layout, loop_model=loop_model, system=system)
+    return MultibodyActuator(design=design, layout=layout, loop_model=loop_model, system=system)
 
 
 @dataclass(frozen=True)
@@ -141,7 +145,7 @@ class OutputDynamics:
     damping_ratio: float
 
 
-def output_dynamics(actuator: ActuatorModel, u1: float, u2: float, q_out: float | None = None) -> OutputDynamics:
+def output_dynamics(actuator: MultibodyActuator, u1: float, u2: float, q_out: float | None = None) -> OutputDynamics:
     """Linearise the output about (u1, u2, q_out) with the carriers held (default q_out: the reference equilibrium)."""
     system = actuator.system
     q_out = float(equilibrium(actuator.design, u1, u2)) if q_out is None else float(q_out)

@@ -2,7 +2,7 @@
 
 Each condition runs through :func:`cfb_pin.multibody.integrate.simulate` with the carriers prescribed exactly
 (rheonomic constraints) and the load on the output, from the closed initial state of
-:meth:`cfb_pin.validation.models.ActuatorModel.initial_state`; the closed-form quasi-static response
+:meth:`cfb_pin.validation.models.MultibodyActuator.initial_state`; the closed-form quasi-static response
 (:func:`cfb_pin.model.antagonistic.reference_response`) is the reference it is compared with.
 """
 
@@ -17,7 +17,7 @@ from ..model.conditions import PAPER_RESPONSES, Condition
 from ..multibody.integrate import SimulationResult, SimulationSettings, simulate
 from ..multibody.response import WallClock
 from ..units import nm_to_nmm, nmm_to_nm
-from .models import CARRIER_JOINTS, OUTPUT_JOINT, ActuatorModel, OutputDynamics, output_dynamics
+from .models import CARRIER_JOINTS, OUTPUT_JOINT, MultibodyActuator, OutputDynamics, output_dynamics
 
 __all__ = [
     "ConditionReport",
@@ -120,7 +120,7 @@ class ConditionReport(WallClock):
 
 
 def run_condition(
-    actuator: ActuatorModel, condition: Condition, settings: SimulationSettings | None = None
+    actuator: MultibodyActuator, condition: Condition, settings: SimulationSettings | None = None
 ) -> SimulationResult:
     """The raw multibody trajectory of ``condition`` (carriers prescribed, load on the output)."""
     q0, v0 = actuator.initial_state(condition)
@@ -148,7 +148,7 @@ class _NmHistory:
 
 
 def simulate_condition(
-    actuator: ActuatorModel, condition: Condition, settings: SimulationSettings | None = None
+    actuator: MultibodyActuator, condition: Condition, settings: SimulationSettings | None = None
 ) -> ConditionReport:
     """Simulate ``condition`` and compare the output angle with the analytic quasi-static reference."""
     result = run_condition(actuator, condition, settings)
@@ -204,7 +204,7 @@ class ConvergenceReport:
 
 
 def step_halving(
-    actuator: ActuatorModel, condition: Condition, settings: SimulationSettings | None = None
+    actuator: MultibodyActuator, condition: Condition, settings: SimulationSettings | None = None
 ) -> ConvergenceReport:
     """Run ``condition`` at the step of ``settings`` and at half of it; compare the output angles."""
     settings = SimulationSettings() if settings is None else settings

@@ -1,0 +1,143 @@
+"""Resumable batches of GA + IPOPT runs: one JSON record per item, kept only if it carries the batch's fingerprint.
+
+The scan (:mod:`~cfb_pin.optim.scan`) and the catalogue (:mod:`~cfb_pin.optim.catalogue`) are both such a
+batch: a marker file holds what every item shares (the fingerprint), each finished item is one record
+written atomically by the client process, and a resumed batch runs only the items without a matching record.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..errors import ConfigError
+from ..io.atomic import json_ready, read_json
+from ..model.evaluator import BatchEvaluator
+from ..model.problem import Problem, Weights
+from .protocol import OptimizationRun, run_protocol
+from .settings import GASettings, PolishSettings
+
+__all__ = ["ProtocolJob", "BatchInterrupted", "run_protocol_job", "check_batch_folder", "load_record"]
+
+
+@dataclass(frozen=True)
+class ProtocolJob:
+    """One GA + IPOPT run as a plain-data task: everything a worker needs to rebuild and optimize it.
+
+    Attributes:
+        key: The field that names the item in its record (``"name"`` in a scan, ``"id"`` in a catalogue).
+        name: The item's name (its value).
+        problem: The item's problem.
+        seed: Seed of its GA.
+        fingerprint_hash: The fingerprint its record carries.
+        ga: GA settings.
+        polish: IPOPT settings.
+        weights: Weights to optimize for (None: the problem's).
+    """
+
+    key: str
+    name: str
+    problem: Problem
+    seed: int
+    fingerprint_hash: str
+    ga: GASettings
+    polish: PolishSettings
+    weights: Weights | None = None
+
+
+_CACHE = threading.local()  # per worker thread: the last problem's compiled evaluator (0.4 ms to rebuild)
+
+
+def _evaluator(problem: Problem) -> BatchEvaluator:
+    cached = getattr(_CACHE, "evaluator", None)
+    if cached is None or cached[0] != problem:
+        cached = _CACHE.evaluator = (problem, BatchEvaluator(problem, threads=1))
+    return cached[1]
+
+
+def run_protocol_job(job: ProtocolJob, protocol: Callable[..., OptimizationRun] = run_protocol) -> dict:
+    """Optimize one item (runs wherever the executor puts it); the record for the caller to write.
+
+    Args:
+        job: The item.
+        protocol: The optimization (default :func:`~cfb_pin.optim.protocol.run_protocol`).
+    """
+    run = protocol(
+        job.problem,
+        weights=job.weights,
+        ga_settings=job.ga,
+        polish_settings=job.polish,
+        seed=job.seed,
+        evaluator=_evaluator(job.problem),
+    )
+    return json_ready({job.key: job.name, "fingerprint": job.fingerprint_hash, **run.to_dict()})
+
+
+class BatchInterrupted(KeyboardInterrupt):
+    """A batch was interrupted; every finished item is on disk.
+
+    Attributes:
+        finished: Items on disk.
+        total: Items in the batch.
+        folder: The batch's folder.
+    """
+
+    def __init__(self, what: str, items: str, finished: int, total: int, folder: Path, kept_in: Path | None = None):
+        super().__init__(
+            f"{what} interrupted with {finished} of {total} {items} finished (kept in {kept_in or folder}); "
+            f"run again with --resume to continue"
+        )
+        self.finished, self.total, self.folder = finished, total, folder
+
+
+def check_batch_folder(
+    folder: Path, marker: str, fingerprint: dict, resume: bool, *, what: str, started: bool, items: str
+) -> None:
+    """Refuse a folder that holds another batch, or this batch without ``resume``.
+
+    Args:
+        folder: The folder of the marker file.
+        marker: The marker file's name (it holds the fingerprint).
+        fingerprint: This batch's fingerprint.
+        resume: Whether to continue a batch already there.
+        what: The batch, for messages (``"scan"``, ``"catalogue"``).
+        started: Whether the folder holds items already (a folder with items but no marker is refused).
+        items: What those items are, for messages (``"files"``, ``"rows"``).
+
+    Raises:
+        ConfigError: key ``out``, naming the folder (and the fingerprint's differing keys).
+    """
+    path = folder / marker
+    if not path.exists():
+        if started:
+            raise ConfigError(
+                f"{folder} holds {items} but no {marker}; choose another output folder", key="out", value=str(folder)
+            )
+        return
+    if not resume:
+        raise ConfigError(
+            f"{folder} already holds a {what}: pass --resume (resume=True) to continue it, or "
+            f"choose another output folder",
+            key="out",
+            value=str(folder),
+        )
+    stored = read_json(path, expect=dict, what=f"{what} fingerprint file")
+    if stored != fingerprint:
+        differing = sorted(k for k in set(stored) | set(fingerprint) if stored.get(k) != fingerprint.get(k))
+        raise ConfigError(
+            f"{folder} holds a {what} with other settings ({', '.join(differing)} differ); "
+            f"choose another output folder",
+            key="out",
+            value=str(folder),
+        )
+
+
+def load_record(path: Path, fingerprint_hash: str) -> dict | None:
+    """The record in ``path``, or None if missing, damaged or of another batch (the item runs again)."""
+    try:
+        record = read_json(path)
+    except (OSError, ValueError):
+        return None
+    return record if isinstance(record, dict) and record.get("fingerprint") == fingerprint_hash else None
