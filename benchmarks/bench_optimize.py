@@ -1,14 +1,15 @@
 """Wall time of ``python -m cfb_pin.optimize`` (default run and full scan), GA-only versus GA + IPOPT, GA overhead.
 
-Run: python benchmarks/bench_optimize.py [--skip-scan] [--out DIR]
+Run: python benchmarks/bench_optimize.py [--skip-scan] [--out DIR] [--ga-loop-only]
 
 1. The default run (paper problem, weights (0.9, 0, 0.1), GA 260 x <= 3500 generations, IPOPT) as a
    subprocess, wall time from launch to exit, and its metrics beside the Table II design's.
 2. The full paper protocol (``--scan``: 36 combinations + the torque-only design on all cores, each
    GA 260 x <= 3500 + IPOPT, selection and comparison), wall time.
 3. GA only versus GA + IPOPT: J reached and evaluations used, for the paper's GA and for the quick GA.
-4. Per-generation overhead of the GA loop (CPU time outside the evaluator): today's ArrayGA, the
-   ArrayGA before the lean operators (``ga_before.py``, same search) and pymoo's stock GA.
+4. Per-generation overhead of the GA loop (CPU time outside the evaluator): ArrayGA with its compiled
+   generation kernel (now), with the lean numpy operators, before them (``ga_before.py``, pymoo's
+   operators; all three the same search) and pymoo's stock GA.
 """
 
 from __future__ import annotations
@@ -118,12 +119,18 @@ def ga_overhead(problem: Problem, generations: int = 200, rounds: int = 3) -> No
     rows = {}
     with BatchEvaluator(problem, threads=1) as evaluator:
         for _ in range(rounds):
-            for label, cls in (("ArrayGA before (pymoo operators)", ArrayGABefore), ("ArrayGA now", ga_module.ArrayGA)):
+            for label, cls, kernel in (
+                ("ArrayGA before (pymoo operators)", ArrayGABefore, "off"),
+                ("ArrayGA, lean numpy operators", ga_module.ArrayGA, "off"),
+                ("ArrayGA, compiled kernel (now)", ga_module.ArrayGA, "on"),
+            ):
                 original, ga_module.ArrayGA = ga_module.ArrayGA, cls
+                os.environ["CFB_PIN_GA_KERNEL"] = kernel
                 try:
                     overhead, evaluation, J = _overhead(problem, evaluator, settings)
                 finally:
                     ga_module.ArrayGA = original
+                    os.environ.pop("CFB_PIN_GA_KERNEL")
                 best = rows.get(label, (math.inf,))
                 rows[label] = min(best, (overhead, evaluation, J))
         for duplicates in (True, False):
@@ -138,7 +145,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--skip-scan", action="store_true", help="skip the full scan (about 5 minutes)")
     parser.add_argument("--out", type=Path, help="keep the results folders here (default: a temporary folder)")
+    parser.add_argument("--ga-loop-only", action="store_true", help="only the GA loop overhead (about a minute)")
     args = parser.parse_args()
+    if args.ga_loop_only:
+        ga_overhead(Problem())
+        return
     root = args.out or Path(tempfile.mkdtemp(prefix="cfb_pin_bench_"))
     print(
         f"cfb_pin optimization benchmark: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "

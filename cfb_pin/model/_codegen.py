@@ -36,6 +36,7 @@ __all__ = [
     "cache_dir",
     "compile_function",
     "compile_simd",
+    "compile_source",
     "find_compiler",
 ]
 
@@ -203,6 +204,24 @@ def compile_function(function: ca.Function, *, flags=DEFAULT_FLAGS, use_cache: b
         )
         return None
     return CompiledFunction(ca.external(name, str(target)), target)
+
+
+def compile_source(name: str, source: str, flags=DEFAULT_FLAGS, *, use_cache: bool = True) -> Path | None:
+    """Compile hand-written C ``source`` to a cached shared library (the same cache and key), or None.
+
+    None (no warning) when there is no compiler or it rejects the source: the caller uses its Python path.
+
+    Args:
+        name: Library name (a prefix of the cached file's name).
+        source: The C source.
+        flags: Compiler flags (part of the cache key).
+        use_cache: Reuse (and store) the shared library in :func:`cache_dir`.
+    """
+    compiler = find_compiler()
+    if compiler is None:
+        return None
+    library, _ = _build(name, source, tuple(flags), compiler, use_cache)
+    return library
 
 
 def compile_simd(

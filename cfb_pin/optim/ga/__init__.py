@@ -5,12 +5,14 @@ The three pieces follow pymoo's separation and are joined by one :func:`pymoo.op
 - :class:`DesignProblem` (a pymoo ``Problem``) evaluates whole populations with the compiled
   :class:`~cfb_pin.model.evaluator.BatchEvaluator`: ``F`` is the objective J, ``G`` the ten feasibility margins.
 - :class:`ArrayGA` (a pymoo ``Algorithm``) is a generational (mu + lambda) GA with pymoo's SBX
-  crossover and polynomial mutation (the lean equivalents of :mod:`cfb_pin.optim.ga.operators`, which
-  draw the same numbers and give the same children), binary tournaments and fitness survival. It keeps the
-  population as numpy arrays instead of pymoo ``Individual`` objects: pymoo's stock ``GA`` spends
-  10-14 ms per generation of 260 on that bookkeeping against ~1.4 ms here, while the compiled
-  evaluation takes ~3.8 ms (``benchmarks/bench_optimize.py``); with pymoo's loop the paper's 3500
-  generations would take about a minute instead of 15 s.
+  crossover and polynomial mutation, binary tournaments and fitness survival. It keeps the population
+  as numpy arrays instead of pymoo ``Individual`` objects and runs each generation through a small
+  compiled kernel (:mod:`cfb_pin.optim.ga.kernel`; the lean numpy operators of
+  :mod:`cfb_pin.optim.ga.operators` without a compiler), both drawing the same numbers and giving the
+  same children as pymoo's ``cross_sbx``/``mut_pm``. pymoo's stock ``GA`` spends 20-30 ms per generation
+  of 260 on its bookkeeping against ~0.5 ms here, while the compiled evaluation takes ~2 ms
+  (``benchmarks/bench_optimize.py``); with pymoo's loop the paper's 3500 generations would take about
+  a minute and a half instead of ~9 s.
 - :class:`StallTermination` (a pymoo ``Termination``) stops when the best feasible J changed by less
   than ``ftol`` over the last ``period`` generations; :func:`make_termination` adds the generation cap.
 

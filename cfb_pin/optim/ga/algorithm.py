@@ -13,6 +13,7 @@ from pymoo.core.population import Population
 from ..._checks import check_integer
 from ..checkpoint import load_checkpoint, save_checkpoint
 from ..settings import GASettings
+from .kernel import load_kernel
 from .operators import first_occurrences, polynomial_mutation, sbx
 from .problem import DesignProblem, total_violation
 
@@ -28,6 +29,11 @@ class ArrayGA(Algorithm):
 
     Args:
         settings: GA settings (population, operators; the termination is a separate object).
+        checkpoint: Optional file the state is saved to every ``checkpoint_every`` generations.
+        checkpoint_every: Generations between checkpoints.
+        fingerprint: Identifies the run; only a checkpoint with the same fingerprint is resumed.
+        compiled: Run the generation through the compiled kernel (:mod:`cfb_pin.optim.ga.kernel`: the same
+            numbers, less time) when it is available; False: the numpy operators.
         **kwargs: Passed to pymoo's ``Algorithm`` (``callback``, ...).
     """
 
@@ -38,9 +44,12 @@ class ArrayGA(Algorithm):
         checkpoint=None,
         checkpoint_every: int = 100,
         fingerprint: str = "",
+        compiled: bool = True,
         **kwargs,
     ):
         super().__init__(**kwargs)
+        self.kernel = load_kernel() if compiled else None
+        self._generation = None
         self.settings = GASettings() if settings is None else settings
         self.checkpoint = None if checkpoint is None else Path(checkpoint)
         self.checkpoint_every = check_integer(checkpoint_every, "ga.checkpoint_every", 1)
@@ -183,8 +192,20 @@ class ArrayGA(Algorithm):
         lower, upper = self.problem.xl, self.problem.xu
         return lower + (upper - lower) * self.random_state.random((self.settings.population, self.problem.n_var))
 
+    def _mutation_probability(self) -> float:
+        s, free = self.settings, int(np.count_nonzero(self.problem.xu > self.problem.xl))
+        return s.mutation_probability if s.mutation_probability is not None else min(0.5, 1.0 / max(free, 1))
+
     def _offspring(self) -> np.ndarray:
         s, rng = self.settings, self.random_state
+        if self.kernel is not None:
+            if self._generation is None:
+                self._generation = self.kernel.generation(
+                    self.problem.xl, self.problem.xu, population=s.population, crossover_eta=s.crossover_eta,
+                    crossover_probability=s.crossover_probability, mutation_eta=s.mutation_eta,
+                    mutation_probability=self._mutation_probability(),
+                )  # fmt: skip
+            return self._generation.offspring(self.X, rng)
         n, n_var = self.X.shape
         lower, upper = self.problem.xl, self.problem.xu
         matings = (s.population + 1) // 2
@@ -196,11 +217,13 @@ class ArrayGA(Algorithm):
         copied = rng.random(matings) >= s.crossover_probability
         children[:, copied] = pairs[:, copied]
         children = children.reshape(-1, n_var)[: s.population]
-        free = int(np.count_nonzero(upper > lower))
-        prob = s.mutation_probability if s.mutation_probability is not None else min(0.5, 1.0 / max(free, 1))
-        return polynomial_mutation(children, lower, upper, s.mutation_eta, prob, rng)
+        return polynomial_mutation(children, lower, upper, s.mutation_eta, self._mutation_probability(), rng)
 
     def _survive(self, X, F, G) -> None:
+        if self.kernel is not None:
+            order, CV = self.kernel.survivors(X, F, G, self.settings.population)
+            self.X, self.F, self.G, self.CV = X[order], F[order], G[order], CV[order]
+            return
         unique = first_occurrences(X)
         CV = total_violation(G)
         # Rank: unique designs first, then feasibility first (CV), then J; stable for reproducibility.
