@@ -1,8 +1,11 @@
-"""Newton closure solves per second with Pinocchio, for the branch (flexion sweep) and the actuator.
+"""Newton closure solves per second: the reference (Pinocchio from Python) and the compiled solver, side by side.
 
 Run: python benchmarks/bench_kinematics.py [--samples 200] [--repeats 5]
-Prints solves per second (best of ``repeats``), Newton iterations and the worst closure residual, and the
-worst distance between Pinocchio's P, Q and the closed-form CasADi pose over the workspace.
+Prints, for the branch (flexion sweep by continuation, and cold solves from the installed pose) and the
+actuator, solves per second of the reference :meth:`LoopClosure.solve_closure` and of
+:class:`cfb_pin.multibody.fast_closure.CompiledClosure` (best of ``repeats``, timed round-robin in one run,
+with process CPU time), their ratio, Newton iterations, the worst residual and the largest difference between
+the two solvers' configurations; then the worst distance between Pinocchio's P and the closed-form CasADi pose.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import numpy as np
 from cfb_pin.description.urdf import actuator_urdf, branch_urdf
 from cfb_pin.model.design import TABLE_II
 from cfb_pin.model.geometry import installation, pose
+from cfb_pin.multibody.fast_closure import CompiledClosure
 from cfb_pin.multibody.loader import frame_position, load_model, solve_closure, sweep_branch
 from cfb_pin.multibody.mass import mass_properties
 from cfb_pin.units import m_to_mm
@@ -31,6 +35,28 @@ def best_time(function, repeats: int) -> float:
     return best
 
 
+def side_by_side(label: str, reference, compiled, count: int, repeats: int) -> None:
+    """Time both solvers round-robin (best wall and CPU time of ``repeats``) and print solves/s and the ratio."""
+    wall, cpu = {"reference": [], "compiled": []}, {"reference": [], "compiled": []}
+    results = {"reference": reference(), "compiled": compiled()}  # warm (compiles once, then cached)
+    for _ in range(repeats):
+        for name, run in (("reference", reference), ("compiled", compiled)):
+            start, start_cpu = time.perf_counter(), time.process_time()
+            run()
+            wall[name].append(time.perf_counter() - start)
+            cpu[name].append(time.process_time() - start_cpu)
+    rate = {name: count / min(times) for name, times in wall.items()}
+    cpu_rate = {name: count / max(1e-9, min(times)) for name, times in cpu.items()}
+    difference = max(float(np.abs(a.q - b.q).max()) for a, b in zip(results["reference"], results["compiled"]))
+    iterations = [s.iterations for s in results["reference"]]
+    print(
+        f"{label}: reference {rate['reference']:,.0f} solves/s, compiled {rate['compiled']:,.0f} solves/s "
+        f"({rate['compiled'] / rate['reference']:.1f}x; CPU time {cpu_rate['compiled'] / cpu_rate['reference']:.1f}x); "
+        f"iterations mean {np.mean(iterations):.2f} max {max(iterations)}, worst residual "
+        f"{max(s.residual for s in results['compiled']):.1e} m, max |q_compiled - q_reference| {difference:.1e}"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=200, help="flexion samples over [0, 1] rad")
@@ -40,19 +66,21 @@ def main() -> None:
     flexions = np.linspace(0.0, 1.0, args.samples)
 
     branch = load_model(branch_urdf(TABLE_II))
+    fast_branch = CompiledClosure(branch.closure)
     solutions = sweep_branch(branch, flexions)
-    seconds = best_time(lambda: sweep_branch(branch, flexions), args.repeats)
-    iterations = [s.iterations for s in solutions]
-    print(
-        f"branch sweep (continuation): {args.samples / seconds:,.0f} solves/s, Newton iterations "
-        f"mean {np.mean(iterations):.2f} max {max(iterations)}, worst residual "
-        f"{max(s.residual for s in solutions):.1e} m"
+    side_by_side(
+        "branch sweep (continuation)",
+        lambda: sweep_branch(branch, flexions),
+        lambda: fast_branch.sweep_flexion(flexions),
+        args.samples,
+        args.repeats,
     )
-    cold = [solve_closure(branch, flexions={0: f}) for f in flexions]
-    seconds = best_time(lambda: [solve_closure(branch, flexions={0: f}) for f in flexions], args.repeats)
-    print(
-        f"branch from the installed pose (q = 0): {args.samples / seconds:,.0f} solves/s, iterations max "
-        f"{max(s.iterations for s in cold)}"
+    side_by_side(
+        "branch from the installed pose (q = 0)",
+        lambda: [solve_closure(branch, flexions={0: f}) for f in flexions],
+        lambda: [fast_branch.solve_closure(None, flexions={0: f}) for f in flexions],
+        args.samples,
+        args.repeats,
     )
 
     x = ca.DM(TABLE_II.to_array())
@@ -68,6 +96,7 @@ def main() -> None:
     print(f"mass_properties (ccrba): {args.samples / seconds:,.0f} evaluations/s")
 
     actuator = load_model(actuator_urdf(TABLE_II))
+    fast_actuator = CompiledClosure(actuator.closure)
     rng = np.random.default_rng(0)
     states = [
         {"carrier_1": u1, "carrier_2": u2, "output": q} for u1, u2, q in rng.uniform(-0.3, 0.9, size=(args.samples, 3))
@@ -75,13 +104,12 @@ def main() -> None:
     for state in states:  # keep each branch inside its workspace: |d_i| <= 1 rad
         state["output"] = float(np.clip(state["output"], state["carrier_1"] - 1.0, state["carrier_1"]))
         state["carrier_2"] = float(np.clip(state["carrier_2"], state["output"] - 1.0, state["output"]))
-    actuator_solutions = [solve_closure(actuator, fixed=s) for s in states]
-    seconds = best_time(lambda: [solve_closure(actuator, fixed=s) for s in states], args.repeats)
-    print(
-        f"actuator from the installed pose: {args.samples / seconds:,.0f} solves/s, iterations mean "
-        f"{np.mean([s.iterations for s in actuator_solutions]):.2f} max "
-        f"{max(s.iterations for s in actuator_solutions)}, worst residual "
-        f"{max(s.residual for s in actuator_solutions):.1e} m"
+    side_by_side(
+        "actuator from the installed pose",
+        lambda: [solve_closure(actuator, fixed=s) for s in states],
+        lambda: [fast_actuator.solve_closure(fixed=s) for s in states],
+        args.samples,
+        args.repeats,
     )
 
 

@@ -1,8 +1,11 @@
-"""Simulated seconds per wall second of the actuator conditions, Pinocchio (and MuJoCo if installed).
+"""Simulated seconds per wall second of the actuator conditions: Pinocchio reference and compiled, MuJoCo if installed.
 
 Run: python benchmarks/bench_simulate.py [--time-step 5e-4] [--repeats 3] [--design table2]
-Prints, per default condition (1.0 s ramp + 0.5 s hold), the best-of-``repeats`` wall time and the
-simulated seconds per wall second, plus the cost of one constrained-dynamics evaluation.
+Prints, per default condition (1.0 s ramp + 0.5 s hold), the best-of-``repeats`` integration time (the
+``wall_time`` the validation reports; CPU time beside it) of the reference path (Pinocchio called from
+Python, ``method="reference"``) and of the compiled step (``method="compiled"``, the default), timed
+round-robin in one run, their simulated seconds per wall second and ratio, and the largest difference of
+their output angles; plus the cost of one reference constrained-dynamics evaluation.
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ import argparse
 import os
 import platform
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -63,13 +67,26 @@ def main() -> None:
         f"constrained dynamics (KKT, {system.model.nv} dofs, {system.n_loop_rows} loop rows + 2 carrier rows): "
         f"{per_call * 1e6:.1f} us per evaluation"
     )
-    print(f"Pinocchio, RK4 step {args.time_step:g} s with projection after every step:")
+    print(f"Pinocchio, RK4 step {args.time_step:g} s with projection after every step (reference | compiled):")
+    methods = ("reference", "compiled")
     for condition in default_conditions():
-        wall = best_of(args.repeats, lambda condition=condition: run_condition(actuator, condition, settings))
-        steps = int(round(condition.duration / args.time_step))
+        runs = {m: run_condition(actuator, condition, replace(settings, method=m)) for m in methods}  # warm
+        wall, cpu = {m: [] for m in methods}, {m: [] for m in methods}
+        for _ in range(args.repeats):
+            for method in methods:
+                start = time.process_time()
+                runs[method] = run_condition(actuator, condition, replace(settings, method=method))
+                wall[method].append(runs[method].wall_time)
+                cpu[method].append(time.process_time() - start)
+        steps = runs["compiled"].steps
+        rate = {m: condition.duration / min(wall[m]) for m in methods}
+        difference = float(np.abs(runs["compiled"].q - runs["reference"].q).max())
         print(
-            f"  {condition.name:<9} {condition.duration:g} s simulated in {wall:.2f} s: "
-            f"{condition.duration / wall:.2f} simulated s per wall s ({wall / steps * 1e6:.0f} us per step)"
+            f"  {condition.name:<9} {condition.duration:g} s: reference {rate['reference']:.2f} sim s/wall s "
+            f"({min(wall['reference']) / steps * 1e6:.0f} us/step) | compiled {rate['compiled']:.1f} sim s/wall s "
+            f"({min(wall['compiled']) / steps * 1e6:.1f} us/step): {rate['compiled'] / rate['reference']:.0f}x "
+            f"(CPU time of the whole run {min(cpu['reference']) / min(cpu['compiled']):.0f}x); "
+            f"max |q_compiled - q_reference| {difference:.1e} rad"
         )
     try:
         from cfb_pin.multibody.mujoco_engine import mujoco_available, simulate_condition_mujoco

@@ -24,7 +24,7 @@ from ..io.folder import OutputFolder
 from ..model.conditions import PAPER_RESPONSES, conditions_from_specs, default_conditions
 from ..model.mass_properties import Material
 from ..model.target import PAPER_TARGET, Workspace
-from ..multibody.integrate import DEFAULT_TIME_STEP, SimulationSettings
+from ..multibody.integrate import DEFAULT_TIME_STEP, METHODS, SimulationSettings
 from ..plots import plot_diagnostics, plot_responses, plot_sweep, save_figure
 from ..validation.checks import PAPER_SWEEP_RMSE, check_sampling, validate_design
 from ..validation.engines import ENGINES, cross_engine, format_engine_table
@@ -69,6 +69,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=1e-3,
         help="time between recorded samples (the RMSE samples), s (default 1e-3)",
+    )
+    parser.add_argument(
+        "--dynamics",
+        choices=METHODS,
+        default=METHODS[0],
+        help="Pinocchio dynamics path: compiled (default; the reference algorithm as one compiled step, built once "
+        "per mechanism topology and cached) or reference (Pinocchio called from Python every stage)",
     )
     parser.add_argument(
         "--output-damping",
@@ -201,8 +208,10 @@ def _run_mujoco(args, design, layout, conditions, report, say, material=None):
 
 def format_table(report, mujoco=None) -> str:
     """The results table beside the paper's numbers (plain text)."""
+    methods = sorted({r.method for r in report.conditions})
     lines = [
-        "Output angle q against the analytic reference (rad); paper = ADAMS (section IV.B)",
+        "Output angle q against the analytic reference (rad); paper = ADAMS (section IV.B); "
+        f"Pinocchio dynamics: {', '.join(methods)} (sim s/s: simulated seconds per wall second)",
         f"{'condition':<10} {'final q':>10} {'paper':>8} {'RMSE':>10} {'paper':>9} {'max err':>10} {'paper':>9}"
         f" {'loop gap m':>10} {'sim s/s':>8}" + (f" {'|MJ-pin| rad':>12}" if mujoco else ""),
     ]
@@ -289,7 +298,9 @@ def main(argv=None) -> int:
         _check_arguments(args)
         material, target, workspace, notes = _problem_settings(args, run)
         layout = ActuatorLayout() if args.output_damping is None else ActuatorLayout(output_damping=args.output_damping)
-        settings = SimulationSettings(time_step=args.time_step, record_interval=args.record_interval)
+        settings = SimulationSettings(
+            time_step=args.time_step, record_interval=args.record_interval, method=args.dynamics
+        )
         conditions = _conditions(args)
         check_sampling(conditions, settings)
         for note in notes:

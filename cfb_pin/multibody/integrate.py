@@ -4,6 +4,12 @@ After every step q is projected back onto c(q) = 0, S q = u(t) by the closure's 
 (:meth:`cfb_pin.multibody.closure.LoopClosure.solve_closure`) and v onto J v = 0, S v = u'(t)
 (:meth:`~cfb_pin.multibody.closure.LoopClosure.project_velocity`), so loop gaps stay at the projection
 tolerance and the prescribed joints follow u(t) exactly.
+
+Two paths run this algorithm (``SimulationSettings.method``): ``"reference"``, Pinocchio's algorithms called
+from Python at every stage (:class:`cfb_pin.multibody.system.ConstrainedSystem`), and ``"compiled"`` (the
+default), the same steps as one compiled function per chunk of steps (:mod:`cfb_pin.multibody.compiled`,
+:mod:`cfb_pin.multibody.fast_simulate`), which hands any step its projection does not close, and the whole
+run where nothing compiles, to the reference.
 """
 
 from __future__ import annotations
@@ -20,11 +26,13 @@ from ..errors import ConfigError
 from .response import WallClock
 from .system import Accelerations, ConstrainedSystem
 
-__all__ = ["DEFAULT_TIME_STEP", "SimulationSettings", "SimulationResult", "simulate"]
+__all__ = ["DEFAULT_TIME_STEP", "METHODS", "SimulationSettings", "SimulationResult", "simulate"]
 
 #: Default RK4 step, s. For the Table II actuator (lowest mode ~9 Hz) halving it changes q(t) by ~1e-11 rad
 #: (measured: 2e-10 rad between 1e-3 s and 5e-4 s), far below the 1e-8 rad convergence requirement.
 DEFAULT_TIME_STEP = 5e-4
+#: Integration paths: the compiled step (default) and the reference (Pinocchio from Python).
+METHODS = ("compiled", "reference")
 
 
 @dataclass(frozen=True)
@@ -36,12 +44,16 @@ class SimulationSettings:
         record_interval: Time between recorded samples, s; rounded to a whole number of steps (>= 1).
         position_tolerance: Newton stops when the closure residual is below this, m (and rad).
         max_projection_iterations: Cap on Newton iterations per projection.
+        method: ``"compiled"`` (default): the compiled step of :mod:`cfb_pin.multibody.compiled`, the same
+            algorithm as the reference, falling back to it (with a warning) where nothing compiles;
+            ``"reference"``: Pinocchio's algorithms called from Python step by step.
     """
 
     time_step: float = DEFAULT_TIME_STEP
     record_interval: float = 1e-3
     position_tolerance: float = 1e-13
     max_projection_iterations: int = 20
+    method: str = "compiled"
 
     def __post_init__(self):
         for key in ("time_step", "record_interval", "position_tolerance"):
@@ -54,6 +66,13 @@ class SimulationSettings:
                 f"max_projection_iterations must be an integer >= 1, got {self.max_projection_iterations!r}",
                 key="max_projection_iterations",
                 value=self.max_projection_iterations,
+            )
+        if self.method not in METHODS:
+            raise ConfigError(
+                f"simulation method must be one of {', '.join(METHODS)}, got {self.method!r}",
+                key="method",
+                value=self.method,
+                allowed=", ".join(METHODS),
             )
 
     @property
@@ -77,7 +96,8 @@ class SimulationResult(WallClock):
         prescribed_joints: Names of the prescribed joints, in the column order of ``prescribed_force``.
         time_step: Integration step, s.
         steps: Number of RK4 steps taken.
-        wall_time: Wall-clock time of the integration, s.
+        wall_time: Wall-clock time of the integration, s (compilation, done once per topology, excluded).
+        method: The path that ran (``"compiled"`` or ``"reference"``).
     """
 
     time: np.ndarray
@@ -91,6 +111,7 @@ class SimulationResult(WallClock):
     time_step: float
     steps: int
     wall_time: float
+    method: str = "reference"
 
 
 class _Inputs:
@@ -173,6 +194,27 @@ def _rk4_step(system: ConstrainedSystem, derivative, t, t_next, h, q, v, a1):
     return pin.integrate(model, q, h / 6.0 * (v + 2 * v2 + 2 * v3 + v4)), v + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
 
 
+def _reference_functions(system: ConstrainedSystem, inputs: _Inputs, settings: SimulationSettings):
+    """(derivative(t, q, v) -> Accelerations, project(t, q, v) -> (q, v)) of the reference path."""
+    joints = inputs.joints
+
+    def derivative(t, q, v):
+        _, _, acc, tau = inputs(t)
+        return system.accelerations(q, v, acc, joints, tau)
+
+    def project(t, q, v):
+        pos, vel, _, _ = inputs(t)
+        q = system.solve_closure(
+            q,
+            fixed=dict(zip(joints, pos)),
+            tolerance=settings.position_tolerance,
+            max_iterations=settings.max_projection_iterations,
+        ).q
+        return q, system.project_velocity(q, v, vel, joints, kinematics_current=True)
+
+    return derivative, project
+
+
 def simulate(
     system: ConstrainedSystem,
     q0,
@@ -214,21 +256,13 @@ def simulate(
     joints = inputs.joints
     h = settings.time_step
     steps = max(1, int(math.ceil(duration / h - 1e-9)))
+    if settings.method == "compiled":
+        from .fast_simulate import simulate_compiled
 
-    def derivative(t, q, v):
-        _, _, acc, tau = inputs(t)
-        return system.accelerations(q, v, acc, joints, tau)
-
-    def project(t, q, v):
-        pos, vel, _, _ = inputs(t)
-        q = system.solve_closure(
-            q,
-            fixed=dict(zip(joints, pos)),
-            tolerance=settings.position_tolerance,
-            max_iterations=settings.max_projection_iterations,
-        ).q
-        return q, system.project_velocity(q, v, vel, joints, kinematics_current=True)
-
+        result = simulate_compiled(system, q0, v0, steps, inputs, settings)
+        if result is not None:
+            return result
+    derivative, project = _reference_functions(system, inputs, settings)
     record = _Recorder(system)
     start = _time.perf_counter()
     q, v = project(0.0, np.asarray(q0, dtype=float), np.asarray(v0, dtype=float))

@@ -8,7 +8,7 @@ Each condition runs through :func:`cfb_pin.multibody.integrate.simulate` with th
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -49,6 +49,8 @@ class ConditionReport(WallClock):
         final_q, rmse, max_error: Final multibody q, RMSE and max |q - q_reference|, rad.
         time_step: RK4 step, s.
         wall_time: Integration wall time, s.
+        method: The dynamics path that ran (``"compiled"`` or ``"reference"``, see
+            :class:`cfb_pin.multibody.integrate.SimulationSettings`).
         paper: The paper's final q / RMSE / max error for this condition, if it is a default condition.
         dynamics: The output's linearised dynamics at the final carrier angles (what sets the lag).
     """
@@ -74,6 +76,7 @@ class ConditionReport(WallClock):
     wall_time: float
     paper: dict | None = None
     dynamics: OutputDynamics | None = None
+    method: str = "reference"
 
     @property
     def error(self) -> np.ndarray:
@@ -93,6 +96,7 @@ class ConditionReport(WallClock):
             "time_step_s": self.time_step,
             "wall_time_s": self.wall_time,
             "simulated_seconds_per_wall_second": self.simulated_per_wall_second,
+            "dynamics_method": self.method,
             "paper": self.paper,
             "output_dynamics": None if self.dynamics is None else vars(self.dynamics),
         }
@@ -185,6 +189,7 @@ def simulate_condition(
         wall_time=result.wall_time,
         paper=(vars(PAPER_RESPONSES[condition.name]) if condition.name in PAPER_RESPONSES else None),
         dynamics=output_dynamics(actuator, float(u1[-1]), float(u2[-1]), float(reference.q[-1])),
+        method=result.method,
     )
 
 
@@ -208,12 +213,7 @@ def step_halving(
 ) -> ConvergenceReport:
     """Run ``condition`` at the step of ``settings`` and at half of it; compare the output angles."""
     settings = SimulationSettings() if settings is None else settings
-    half = SimulationSettings(
-        time_step=settings.time_step / 2,
-        record_interval=settings.record_interval,
-        position_tolerance=settings.position_tolerance,
-        max_projection_iterations=settings.max_projection_iterations,
-    )
+    half = replace(settings, time_step=settings.time_step / 2)
     qi = actuator.loop_model.q_index(OUTPUT_JOINT)
     coarse = run_condition(actuator, condition, settings)
     fine = run_condition(actuator, condition, half)
