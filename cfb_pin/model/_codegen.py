@@ -18,6 +18,7 @@ import ctypes
 import hashlib
 import os
 import shutil
+import socket
 import subprocess
 import tempfile
 import warnings
@@ -166,7 +167,7 @@ def _build(name: str, source: str, flags, compiler: str, use_cache: bool) -> tup
     with tempfile.TemporaryDirectory(prefix="cfb_pin_cg_") as tmp:
         source_path = Path(tmp) / f"{name}.c"
         source_path.write_text(source)
-        partial = target.with_name(f"{target.stem}.{os.getpid()}.tmp.so")
+        partial = target.with_name(f"{target.stem}.{socket.gethostname()}.{os.getpid()}.tmp.so")  # hosts may share it
         result = subprocess.run(
             [compiler, *flags, str(source_path), "-o", str(partial), "-lm"], capture_output=True, text=True
         )

@@ -110,3 +110,16 @@ def _tiny(folder):
     from hostile_helpers import tiny_config
 
     return tiny_config(folder)
+
+
+def test_the_partial_library_names_its_host_and_process(tmp_path, monkeypatch):
+    """Hosts sharing a cache folder never write the same temporary file (two hosts may run the same pid)."""
+    monkeypatch.setenv("CFB_PIN_CACHE", str(tmp_path))
+    monkeypatch.setattr(_codegen.socket, "gethostname", lambda: "node-17")
+    partials, original = [], _codegen.store_library
+    monkeypatch.setattr(
+        _codegen, "store_library", lambda partial, target: partials.append(partial) or original(partial, target)
+    )
+    compiled = _codegen.compile_function(_function("host"))
+    assert [p.name for p in partials] == [f"{compiled.library.stem}.node-17.{os.getpid()}.tmp.so"]
+    assert np.allclose(_evaluate(compiled), EXPECTED)
