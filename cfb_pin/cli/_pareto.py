@@ -70,7 +70,7 @@ def run_pareto_command(config, target, resume: bool, compare_scan: Path | None, 
     from ..optim.pareto import ParetoSettings, run_pareto
     from ..optim.pareto_quality import summarize_front
 
-    settings = ParetoSettings.quick().replace(workers=config.pareto.workers) if quick else config.pareto
+    settings = ParetoSettings.quick() if quick else config.pareto
     problem = config.problem
     folder = _scan_folder(out, compare_scan)
     scan = load_scan_designs(folder) if folder is not None else None
@@ -78,7 +78,8 @@ def run_pareto_command(config, target, resume: bool, compare_scan: Path | None, 
         f"cfb_pin.optimize --pareto: objectives {', '.join(settings.objectives)}; NSGA-II {settings.population} x "
         f"{settings.generations} generations, seed {config.seed}; {settings.epsilon_points} epsilon points per "
         f"front ({', '.join('E_T-' + f for f in settings.fronts)}), {settings.sweeps} warm-start sweep(s); target "
-        f"{problem.target.describe()}" + (f"; comparing with the scan in {folder}" if folder is not None else "")
+        f"{problem.target.describe()}; IPOPT tasks on a {config.executor.describe()}"
+        + (f"; comparing with the scan in {folder}" if folder is not None else "")
     )
     start = time.perf_counter()
     result = run_pareto(
@@ -89,7 +90,7 @@ def run_pareto_command(config, target, resume: bool, compare_scan: Path | None, 
         seed=config.seed,
         resume=resume,
         progress=progress,
-        executor=getattr(config, "executor", None),
+        executor=config.executor,
     )
     references = [{"name": "Table II", "design": TABLE_II.to_dict()}]
     if scan is not None and scan["compromise"]:

@@ -17,7 +17,9 @@ def add_executor_options(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group(
         "where the batch tasks run (results do not depend on it; TOML table [executor]; docs/guide/cluster.md)"
     )
-    group.add_argument("--workers", type=int, metavar="N", help="local pool processes [default: one per core]")
+    group.add_argument(
+        "--workers", type=int, metavar="N", help="local pool processes (1: in this process) [default: one per core]"
+    )
     where = group.add_mutually_exclusive_group()
     where.add_argument(
         "--cluster",
@@ -34,7 +36,8 @@ def add_executor_options(parser: argparse.ArgumentParser) -> None:
         "--retries",
         type=int,
         metavar="N",
-        help="Dask: how many times a task is run again after its worker process died [default: 3]",
+        help="how many times a task is run again after the process running it died (on a fresh local pool or another "
+        "Dask worker) [default: 3]",
     )
 
 

@@ -8,20 +8,17 @@ compares it with the torque-only designs.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-import time
 from pathlib import Path
 
 from ..errors import CfbPinError, ConfigError
+from ..executor import executor_session
 from ..io.folder import OutputFolder
+from ._single import CHECKPOINT_FILE
 from .executor_options import add_executor_options, executor_from_args
 
-__all__ = ["build_parser", "main"]
+__all__ = ["CHECKPOINT_FILE", "DEFAULT_OUT", "build_parser", "main"]
 
-#: GA checkpoint of a single run inside --out (every 100 generations; removed when the GA ends). Plain data
-#: (numpy arrays and JSON): nothing from a results folder is ever unpickled.
-CHECKPOINT_FILE = "ga_checkpoint.npz"
 DEFAULT_OUT = {
     "single": Path("results") / "optimize",
     "scan": Path("results") / "scan",
@@ -223,250 +220,36 @@ def _configure(args):
         )
     if args.no_polish:
         config = config.replace(polish=config.polish.__class__(**{**config.polish.to_dict(), "enabled": False}))
-    if args.workers is not None:
-        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-        if args.workers > cores:
-            print(f"warning: --workers {args.workers} exceeds the {cores} cores here: using {cores}", file=sys.stderr)
-            args.workers = cores
-        config = config.replace(pareto=config.pareto.replace(workers=args.workers))
     return config.replace(executor=executor_from_args(args, config.executor))
 
 
-def _print_comparison(metrics: dict, reference: dict) -> None:
-    print(f"  {'':24s} {'this run':>14s} {'Table II (same model)':>22s}")
-    for key, unit, fmt in (
-        ("E_T", "N mm", ".5f"),
-        ("max_torque_error", "N mm", ".5f"),
-        ("I_mean", "g mm^2", ".1f"),
-        ("M", "g", ".4f"),
-        ("d_G", "mm", ".4f"),
-        ("J", "-", ".6f"),
-    ):
-        this, other = (format(m[key], fmt) if m.get(key) is not None else "-" for m in (metrics, reference))
-        print(f"  {key + ' (' + unit + ')':24s} {this:>14s} {other:>22s}")
-    print(f"  {'feasible':24s} {str(bool(metrics['feasible'])):>14s} {str(bool(reference['feasible'])):>22s}")
+def _dispatch(args, config, spec, progress: bool) -> int:
+    """Run the kind of run the options ask for; the batch kinds share one executor session (one cluster)."""
+    kind = "robust" if args.robust else "pareto" if args.pareto else "scan" if args.scan else "single"
+    out = args.out if args.out is not None else DEFAULT_OUT[kind]
+    if kind == "single":
+        from ._single import run_single
 
+        with OutputFolder(out, "python -m cfb_pin.optimize") as folder:
+            from ..io.results import check_folder_kind
 
-def _apply_spec(args, config):
-    """The configuration with the spec's branch target and workspace; refuses options that would contradict it."""
-    from ..model.actuator_spec import load_actuator_spec
+            check_folder_kind(folder.path, kind)
+            return run_single(config, folder, args.resume, progress, spec)
+    with executor_session(config.executor):  # a LocalCluster starts once here and serves every stage
+        if kind == "robust":
+            from .robust import run
 
-    given = [
-        f"--{name.replace('_', '-')}"
-        for name in (
-            "target",
-            "target_file",
-            "stiffness_profile",
-            "stiffness_file",
-            "stiffness_range",
-            "workspace",
-            "scan",
-        )
-        if getattr(args, name) not in (None, False)
-    ]
-    if given:
-        raise ConfigError(
-            f"--actuator-spec sets the target and workspace itself and runs once; drop {given[0]}",
-            key="actuator-spec",
-            value=given,
-        )
-    spec = load_actuator_spec(args.actuator_spec)
-    return config.replace(problem=spec.problem(config.problem)), spec
+            return run(config, args, out, progress)
+        with OutputFolder(out, f"python -m cfb_pin.optimize --{kind}") as folder:  # one writer at a time
+            if kind == "pareto":
+                from ._pareto import run_pareto_command
 
+                return run_pareto_command(config, folder, args.resume, args.compare_scan, args.quick, progress)
+            from ..io.results import check_folder_kind
+            from ._scan import run_scan_command
 
-def _check_spec(spec, design, problem, out: Path) -> dict:
-    """Check the actuator of ``design`` against ``spec``, print one line per requirement, write actuator_check.json."""
-    from ..io.atomic import write_json_atomic
-    from ..validation.actuator_check import check_actuator
-
-    check = check_actuator(design, spec, problem)
-    print(
-        f"actuator check against {spec.source} ({spec.preloads} x {spec.deflections} (preload, deflection) grid, "
-        "analytic model and Pinocchio statics of the actuator URDF):"
-    )
-    for line in check.lines():
-        print(f"  {line}")
-    document = check.to_dict()
-    write_json_atomic(out / "actuator_check.json", document)
-    return {"passed": document["passed"], "requirements": document["requirements"], "file": "actuator_check.json"}
-
-
-def _single(config, folder, resume: bool, progress: bool, spec=None) -> int:
-    from ..io.atomic import json_ready, read_json
-    from ..io.results import design_rescue, write_results
-    from ..model.design import TABLE_II
-    from ..model.evaluator import BatchEvaluator, evaluate
-    from ..optim.protocol import fit_quality, run_protocol, weights_seed
-
-    problem, weights = config.problem, config.problem.weights
-    settings = config.to_dict() if spec is None else {**config.to_dict(), "actuator_spec": spec.to_dict()}
-    seed = weights_seed(config.seed, weights)
-    print(
-        f"cfb_pin.cli.optimize: weights (w_T, w_I, w_M) = {weights.as_tuple()}, target {problem.target.describe()} "
-        f"on [{problem.workspace.start:g}, {problem.workspace.stop:g}] rad ({problem.workspace.samples} samples), "
-        f"fit {problem.fit.norm}"
-        f"{'' if problem.fit.torque_band is None else f', band {problem.fit.torque_band:g} N mm'}, "
-        f"GA {config.ga.population} x <= {config.ga.generations} "
-        f"generations (stall {config.ga.stall_generations}, ftol {config.ga.ftol:g}), base seed {config.seed}"
-    )
-    out = folder.path
-    existing = out / "results.json"
-    if resume and existing.exists():
-        document = read_json(existing, expect=dict, what="results file")
-        if (
-            document.get("settings") == json_ready(settings)
-            and document.get("kind") == "single"
-            and isinstance(document.get("metrics"), dict)
-            and isinstance(document.get("reference"), dict)
-        ):
-            print(f"{existing} already holds this run (--resume): nothing to do")
-            _print_comparison(document["metrics"], document["reference"]["metrics"])
-            return 0
-        print(f"{existing} holds another run; optimizing again")
-    checkpoint = out / CHECKPOINT_FILE
-    if checkpoint.exists() and not resume:
-        checkpoint.unlink()
-    elif checkpoint.exists():
-        print(f"resuming the GA from {checkpoint} if it matches this run")
-    start = time.perf_counter()
-    with BatchEvaluator(problem, threads=os.cpu_count() or 1) as evaluator:
-        run = run_protocol(
-            problem,
-            ga_settings=config.ga,
-            polish_settings=config.polish,
-            seed=seed,
-            evaluator=evaluator,
-            progress=progress,
-            checkpoint=checkpoint,
-        )
-    elapsed = time.perf_counter() - start
-    ga, polished = run.ga, run.polish
-    print(
-        f"GA: {ga.generations} generations ({ga.stopped_by}), {ga.evaluations} evaluations, best J = {ga.J:.6g}, "
-        f"{'feasible' if ga.feasible else 'infeasible'} ({ga.seconds:.1f} s)"
-    )
-    if config.polish.enabled:
-        print(
-            f"IPOPT: {polished.status}, J {polished.reference_J:.6g} -> {run.metrics['J']:.6g}, largest smooth "
-            f"constraint {polished.max_constraint:.2e}, {'kept' if polished.accepted else 'GA design kept'}"
-        )
-    fit = fit_quality(run.metrics, problem)
-    extra = {"timing": {"total_seconds": elapsed}, "fit": fit.to_dict()}
-
-    def write(staging):
-        if spec is not None:
-            extra["actuator_check"] = _check_spec(spec, run.design, problem, staging)
-        return write_results(staging, problem, run.to_dict(), kind="single", settings=settings, extra=extra)
-
-    paths = folder.publish(write, rescue=design_rescue(run.design))
-    reference = evaluate(TABLE_II, problem).metrics()
-    _print_comparison(run.metrics, reference)
-    print(
-        f"wall time {elapsed:.1f} s; wrote {len(paths)} files to {out}/ (results.json, table.md/.csv/.tex, "
-        f"torque.png, urdf/{', actuator_check.json' if spec is not None else ''})"
-    )
-    if fit.poor:
-        print(f"warning: {fit.message()} (exit status 1; results.json 'fit' says so)", file=sys.stderr)
-    passed = spec is None or extra["actuator_check"]["passed"]
-    return 0 if run.feasible and passed and not fit.poor else 1
-
-
-def _scan(config, folder, resume: bool, progress: bool) -> int:
-    from ..io.results import design_rescue, write_results, write_scan_outputs
-    from ..model.design import TABLE_II
-    from ..model.evaluator import evaluate
-    from ..optim.protocol import fit_quality
-    from ..optim.scan import combination_name, run_scan, summarize_scan, weight_grid
-
-    grid = weight_grid(config.scan)
-    s = config.scan
-    print(
-        f"cfb_pin.cli.optimize --scan: {len(grid)} weight combinations (step {s.step:g}, w_I <= {s.max_inertia:g}, "
-        f"w_M <= {s.max_mass:g}){' + the torque-only design' if s.torque_only else ''}, GA "
-        f"{config.ga.population} x <= {config.ga.generations} generations, base seed {config.seed}, on a "
-        f"{config.executor.describe()}"
-    )
-    start = time.perf_counter()
-    out = folder.path
-    result = run_scan(
-        config.problem,
-        out,
-        ga_settings=config.ga,
-        polish_settings=config.polish,
-        scan_settings=s,
-        seed=config.seed,
-        resume=resume,
-        progress=progress,
-        executor=config.executor,
-    )
-    summary = summarize_scan(result, config.problem, config.selection)
-    compromise = summary.compromise
-    fit = fit_quality(compromise.metrics, config.problem)
-    compare = {"torque-only": result.torque_only.design} if result.torque_only is not None else None
-    extra = {
-        "scan": {
-            **summary.to_dict(),
-            "combinations": [e.name for e in result.entries],
-            "entries": [
-                {
-                    "name": e.name,
-                    "weights": list(e.weights.as_tuple()),
-                    "metrics": e.metrics,
-                    "design": e.design.to_dict(),
-                }
-                for e in result.entries
-            ],
-            "torque_only": None
-            if result.torque_only is None
-            else {"design": result.torque_only.design.to_dict(), "metrics": result.torque_only.metrics},
-            "fingerprint": result.fingerprint,
-        },
-        "timing": {"total_seconds": time.perf_counter() - start, "computed_combinations": result.computed},
-        "fit": fit.to_dict(),
-    }
-    weight_range = f"[0, {max(s.max_inertia, s.max_mass):g}], step {s.step:g}"
-
-    def write(staging):
-        write_results(
-            staging,
-            config.problem,
-            compromise.record,
-            kind="scan",
-            settings=config.to_dict(),
-            extra=extra,
-            compare=compare,
-            weight_range=weight_range,
-        )
-        write_scan_outputs(staging, result.entries, summary.selection)
-
-    paths = folder.publish(write, rescue=design_rescue(compromise.design))
-    elapsed = time.perf_counter() - start
-    print(
-        f"scan: {len(result.entries)} combinations{' + torque-only' if result.torque_only else ''} "
-        f"({result.computed} computed now, the others loaded from {out / 'scan'}), "
-        f"{int(summary.selection.kept.sum())} kept with E_T < {config.selection.max_torque_rmse:g} N mm"
-    )
-    print(f"selected compromise: {combination_name(compromise.weights)} (weights {compromise.weights.as_tuple()})")
-    problem = config.problem.replace(weights=compromise.weights)
-    _print_comparison(compromise.metrics, evaluate(TABLE_II, problem).metrics())
-    for comparison in summary.comparisons:
-        label = {
-            "torque_only": "independent torque-only design (p only, structure at midpoints)",
-            "scan_torque_only": "scan's torque-only candidate (w_I = w_M = 0)",
-        }[comparison.name]
-        print(
-            f"{label}: E_T {comparison.E_T[0]:.4g} N mm; I_mean x{comparison.inertia_ratio:.3g}, "
-            f"M x{comparison.mass_ratio:.3g}, d_G x{comparison.com_offset_ratio:.3g} "
-            f"({comparison.d_G[0]:.3g} +- {comparison.d_G_sd[0]:.2g} mm vs {comparison.d_G[1]:.3g} +- "
-            f"{comparison.d_G_sd[1]:.2g} mm) relative to the compromise"
-        )
-    print(
-        f"wall time {elapsed:.1f} s; wrote {len(paths)} files to {out}/ and {len(result.entries)} combination files "
-        f"to {out / 'scan'}/"
-    )
-    if fit.poor:
-        print(f"warning: the compromise: {fit.message()} (exit status 1)", file=sys.stderr)
-    return 1 if fit.poor else 0
+            check_folder_kind(folder.path, kind)
+            return run_scan_command(config, folder, args.resume, progress)
 
 
 def main(argv=None) -> int:
@@ -481,25 +264,10 @@ def main(argv=None) -> int:
         check_pareto_options(args)
         config, spec = _configure(args), None
         if args.actuator_spec is not None:
-            config, spec = _apply_spec(args, config)
-        if args.robust:
-            from .robust import run
+            from ._single import apply_spec
 
-            return run(config, args, args.out if args.out is not None else DEFAULT_OUT["robust"], progress)
-        kind = "pareto" if args.pareto else "scan" if args.scan else "single"
-        out = args.out if args.out is not None else DEFAULT_OUT[kind]
-        if args.pareto:
-            from ._pareto import run_pareto_command
-
-            with OutputFolder(out, "python -m cfb_pin.optimize --pareto") as folder:  # locked, files staged
-                return run_pareto_command(config, folder, args.resume, args.compare_scan, args.quick, progress)
-        with OutputFolder(out, "python -m cfb_pin.optimize" + (" --scan" if args.scan else "")) as folder:
-            from ..io.results import check_folder_kind
-
-            check_folder_kind(folder.path, kind)
-            if args.scan:
-                return _scan(config, folder, args.resume, progress)
-            return _single(config, folder, args.resume, progress, spec)
+            config, spec = apply_spec(args, config)
+        return _dispatch(args, config, spec, progress)
     except KeyboardInterrupt as exc:
         message = str(exc) or "interrupted"
         print(f"\n{message}", file=sys.stderr)

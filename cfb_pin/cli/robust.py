@@ -66,27 +66,19 @@ def honest_statement(document: dict) -> str:
 def _optimize(config, spec, settings, progress: bool):
     """Nominal protocol, then the robust one (IPOPT also from the nominal optimum); both on one evaluator."""
     from ..model.evaluator import BatchEvaluator
-    from ..optim.protocol import run_protocol, weights_seed
+    from ..optim.protocol import weights_seed
     from ..optim.robust import RobustEvaluator, run_robust
+    from ._single import run_nominal
 
-    problem = config.problem
-    seed = weights_seed(config.seed, problem.weights)
-    with BatchEvaluator(problem, threads=os.cpu_count() or 1) as evaluator:
-        nominal = run_protocol(
-            problem,
-            ga_settings=config.ga,
-            polish_settings=config.polish,
-            seed=seed,
-            evaluator=evaluator,
-            progress=progress,
-        )
+    with BatchEvaluator(config.problem, threads=os.cpu_count() or 1) as evaluator:
+        nominal = run_nominal(config, evaluator, progress)
         robust_evaluator = RobustEvaluator(evaluator, spec, settings)
         nominal_x = nominal.design.to_array()
         robust = run_robust(
             robust_evaluator,
             ga_settings=config.ga,
             polish_settings=config.polish,
-            seed=seed,
+            seed=weights_seed(config.seed, config.problem.weights),
             progress=progress,
             starts=[nominal_x],
         )
@@ -103,15 +95,10 @@ def _print_table(comparison: dict) -> None:
         )
 
 
-def run(config, args, out: Path, progress: bool) -> int:
-    """Optimize nominal and robust designs, compare them as built, write robust.json and robust.png."""
-    from ..asbuilt.spring_rate import spring_rate_bound
-    from ..io.atomic import write_json_atomic
-    from ..optim.robust import RobustSettings, compare_as_built
-    from ..plots import save_figure
-    from ..plots.tolerance import plot_robust_comparison
+def _settings(config, args):
+    """The tolerance spec and the robust settings of the command line."""
+    from ..optim.robust import RobustSettings
 
-    problem = config.problem
     spec = DEFAULT_TOLERANCES if args.tolerances is None else load_tolerances(args.tolerances)
     settings = RobustSettings(
         scenarios=args.scenarios,
@@ -121,11 +108,35 @@ def run(config, args, out: Path, progress: bool) -> int:
         max_torque_rmse=args.max_torque_rmse,
         seed=config.seed,
     )
+    return spec, settings
+
+
+def run(config, args, out: Path, progress: bool) -> int:
+    """Optimize nominal and robust designs, compare them as built (Monte-Carlo chunks on the run's executor), write
+    robust.json and robust.png into ``out``."""
+    from ..asbuilt.spring_rate import spring_rate_bound
+    from ..io.atomic import write_json_atomic
+    from ..optim.robust import compare_as_built
+    from ..plots import save_figure
+    from ..plots.tolerance import plot_robust_comparison
+
+    problem = config.problem
+    spec, settings = _settings(config, args)
+    print(
+        f"cfb_pin.optimize --robust: {settings.measure} of E_T over {settings.scenarios} tolerance scenarios, then "
+        f"both designs on {args.samples} fresh as-built samples (Monte-Carlo chunks on a {config.executor.describe()})"
+    )
     start = time.perf_counter()
     nominal, robust, nominal_measure = _optimize(config, spec, settings, progress)
     designs = {"nominal": nominal.design.to_array(), "robust": robust.design}
     comparison = compare_as_built(
-        problem, spec, designs, samples=args.samples, seed=config.seed + 1, max_torque_rmse=args.max_torque_rmse
+        problem,
+        spec,
+        designs,
+        samples=args.samples,
+        seed=config.seed + 1,
+        max_torque_rmse=args.max_torque_rmse,
+        executor=config.executor,
     )
     document = {
         "tolerances": spec.to_dict(),

@@ -17,12 +17,13 @@ from ..asbuilt.monte_carlo import MonteCarloSettings
 from ..asbuilt.tolerances import DEFAULT_TOLERANCES, DISTRIBUTIONS, ToleranceSpec, load_tolerances
 from ..description.urdf import branch_urdf
 from ..errors import CfbPinError
-from ..executor import ExecutorSettings
+from ..executor import executor_session
 from ..io.atomic import read_json, write_json_atomic, write_text_atomic
 from ..io.design_file import load_design
 from ..model.design import Design
 from ..model.problem import Problem
 from ..validation.checks import quasi_static_sweep
+from .executor_options import add_executor_options, executor_from_args
 
 __all__ = ["JSON_FILE", "WORST_URDF", "build_parser", "main", "multibody_check", "format_summary"]
 
@@ -51,9 +52,16 @@ def build_parser() -> argparse.ArgumentParser:
         "--allocation-samples", type=int, default=4096, help="common random numbers of the allocation (default 4096)"
     )
     parser.add_argument("--no-allocation", action="store_true", help="skip the allocation")
-    parser.add_argument("--workers", type=int, default=1, help="executor processes (default 1)")
+    parser.add_argument(
+        "--config",
+        metavar="FILE.toml",
+        type=Path,
+        help="a run configuration whose [executor] table says where the tasks run (its other tables are not used "
+        "here: the problem comes from the design's results file); the options below override it",
+    )
     parser.add_argument("--out", default="results/tolerance", help="output folder (default results/tolerance)")
     parser.add_argument("--no-figures", action="store_true", help="write tolerance.json only")
+    add_executor_options(parser)
     return parser
 
 
@@ -115,8 +123,17 @@ def _spec(args) -> ToleranceSpec:
     return spec if args.distribution is None else ToleranceSpec(spec.half_widths, args.distribution)
 
 
+def _base_executor(config: Path | None):
+    """The ``[executor]`` of ``--config`` (None: the defaults)."""
+    if config is None:
+        return None
+    from ..optim.config import load_config
+
+    return load_config(config).executor
+
+
 def main(argv=None) -> int:
-    """Entry point; returns the process exit code (0 success, 2 bad input)."""
+    """Entry point; returns the process exit code (0 success, 2 bad input, 130 interrupted)."""
     args = build_parser().parse_args(argv)
     try:
         design = load_design(args.design)
@@ -129,7 +146,13 @@ def main(argv=None) -> int:
             allocation_samples=args.allocation_samples,
             allocate=not args.no_allocation,
         )
-        analysis = analyze(design, spec, problem, settings, ExecutorSettings(workers=args.workers))
+        executor = executor_from_args(args, _base_executor(args.config))
+        print(f"cfb_pin.tolerance: {args.samples} as-built samples of {args.design} on a {executor.describe()}")
+        with executor_session(executor):  # one cluster for the Monte-Carlo, Sobol' and allocation stages
+            analysis = analyze(design, spec, problem, settings, executor)
+    except KeyboardInterrupt:
+        print("\ninterrupted", file=sys.stderr)
+        return 130
     except CfbPinError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

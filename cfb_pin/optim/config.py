@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -60,12 +61,14 @@ TABLES: dict[str, tuple[str, ...]] = {
     "bounds": PARAMETER_NAMES,
     "ga": tuple(GASettings.__dataclass_fields__),
     "polish": tuple(PolishSettings.__dataclass_fields__),
-    "scan": (*ScanSettings.__dataclass_fields__, "workers"),  # scan.workers: older name of executor.workers
+    "scan": (*ScanSettings.__dataclass_fields__, "workers"),  # scan.workers, pareto.workers: see _LEGACY_WORKERS
     "selection": tuple(SelectionSettings.__dataclass_fields__),
-    "pareto": tuple(ParetoSettings.__dataclass_fields__),
+    "pareto": (*ParetoSettings.__dataclass_fields__, "workers"),
     "executor": tuple(ExecutorSettings.__dataclass_fields__),
 }
 _TOP_LEVEL = ("seed",)
+#: Tables whose ``workers`` key is an older name of ``[executor] workers`` (read with a FutureWarning).
+_LEGACY_WORKERS = ("scan", "pareto")
 
 
 @dataclass(frozen=True)
@@ -357,14 +360,12 @@ def config_from_dict(data: Mapping, base: RunConfig | None = None, root=None) ->
     )
     ga = _build("ga", GASettings, {**base.ga.to_dict(), **_table(data, "ga")})
     polish = _build("polish", PolishSettings, {**base.polish.to_dict(), **_table(data, "polish")})
-    scan_table = _table(data, "scan")
-    executor_table = _table(data, "executor")
-    if "workers" in scan_table:
-        executor_table.setdefault("workers", scan_table.pop("workers"))
-    scan = _build("scan", ScanSettings, {**base.scan.to_dict(), **scan_table})
+    tables = {name: _table(data, name) for name in ("scan", "pareto", "executor")}
+    executor_table = _legacy_workers(tables)
+    scan = _build("scan", ScanSettings, {**base.scan.to_dict(), **tables["scan"]})
     executor = _build("executor", ExecutorSettings, {**base.executor.to_dict(), **executor_table})
     selection = _build("selection", SelectionSettings, {**base.selection.to_dict(), **_table(data, "selection")})
-    pareto = _build("pareto", ParetoSettings, {**base.pareto.to_dict(), **_table(data, "pareto")})
+    pareto = _build("pareto", ParetoSettings, {**base.pareto.to_dict(), **tables["pareto"]})
     return RunConfig(
         problem=problem,
         ga=ga,
@@ -375,6 +376,34 @@ def config_from_dict(data: Mapping, base: RunConfig | None = None, root=None) ->
         seed=data.get("seed", base.seed),
         executor=executor,
     )
+
+
+def _legacy_workers(tables: dict) -> dict:
+    """The ``[executor]`` table, with ``[scan] workers`` / ``[pareto] workers`` (older names) moved into it.
+
+    Raises:
+        ConfigError: An older key and ``[executor] workers`` (or two older keys) give different counts.
+    """
+    executor = dict(tables["executor"])
+    for name in _LEGACY_WORKERS:
+        if "workers" not in tables[name]:
+            continue
+        value = tables[name].pop("workers")
+        if executor.get("workers", value) != value:
+            raise ConfigError(
+                f"{name}.workers = {value!r} contradicts executor.workers = {executor['workers']!r}: keep "
+                f"[executor] workers (where every batch command runs its tasks) and drop {name}.workers",
+                key=f"{name}.workers",
+                value=value,
+            )
+        executor["workers"] = value
+        warnings.warn(
+            f"{name}.workers is deprecated: write workers = {value!r} in the [executor] table (it sets where every "
+            f"batch command runs its tasks); read as executor.workers = {value!r}",
+            FutureWarning,
+            stacklevel=4,
+        )
+    return executor
 
 
 def _as(obj) -> dict:

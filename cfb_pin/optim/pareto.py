@@ -77,7 +77,6 @@ class ParetoSettings:
         hv_reference: Hypervolume reference point in the normalised space (see :mod:`cfb_pin.optim.front`).
         weighted: Weight triples (w_T, w_I, w_M) whose J is minimized and added to the front.
         checkpoint_every: NSGA-II generations between checkpoints.
-        workers: Local processes of the IPOPT batch (None: one per core; not part of the fingerprint).
     """
 
     population: int = 200
@@ -92,7 +91,6 @@ class ParetoSettings:
     hv_reference: float = 1.1
     weighted: tuple = ((0.9, 0.0, 0.1),)
     checkpoint_every: int = 25
-    workers: int | None = None
 
     def __post_init__(self):
         for key, low in (("population", 8), ("generations", 1), ("epsilon_points", 2), ("checkpoint_every", 1)):
@@ -126,8 +124,6 @@ class ParetoSettings:
 
         for triple in weighted:
             Weights.from_sequence(triple)  # raises a ConfigError naming the weights
-        if self.workers is not None:
-            _positive_int("workers", self.workers)
         object.__setattr__(self, "objectives", objectives)
         object.__setattr__(self, "fronts", fronts)
         object.__setattr__(self, "weighted", weighted)
@@ -186,11 +182,10 @@ class ParetoInterrupted(KeyboardInterrupt):
 
 
 def pareto_fingerprint(problem: Problem, settings: ParetoSettings, polish: PolishSettings, seed: int) -> dict:
-    """What determines the run's numbers (the worker count does not)."""
+    """What determines the run's numbers (where the tasks run does not)."""
     from .. import __version__
 
     described = settings.to_dict()
-    described.pop("workers")
     return json_ready(
         {
             "cfb_pin": __version__,
@@ -358,7 +353,7 @@ def run_pareto(
         resume: Continue a run already in ``folder`` (same fingerprint required).
         progress: Progress bars.
         executor: Where the IPOPT tasks run (:func:`cfb_pin.executor.run_tasks`; default: a local pool of
-            ``settings.workers`` processes). No number depends on it.
+            processes, one per core). No number depends on it.
 
     Raises:
         ConfigError: The folder holds another run (or a run and ``resume`` is False), or no anchor converged.
@@ -372,7 +367,7 @@ def run_pareto(
     folder = Path(folder)
     fingerprint = pareto_fingerprint(problem, settings, polish, seed)
     store = _Store(folder / STAGES_FOLDER, fingerprint, resume)
-    executor = ExecutorSettings(workers=settings.workers) if executor is None else executor
+    executor = ExecutorSettings() if executor is None else executor
     try:
         stored = store.load("nsga")
         if stored is not None:

@@ -263,8 +263,12 @@ def compare_as_built(
     seed: int = 1,
     max_torque_rmse: float = 1.0,
     bins: int = 50,
+    executor=None,
 ) -> dict:
     """Fresh Monte-Carlo (not the optimisation's scenarios) of each design: yield, E_T and mass spreads.
+
+    The Monte-Carlo chunks run on ``executor`` (:class:`~cfb_pin.executor.ExecutorSettings`; default: in this
+    process); no number depends on it.
 
     Returns:
         ``{name: {design, nominal_E_T, nominal_mass, yield, works, torque_rmse, max_error, mass, histogram}}``
@@ -275,7 +279,7 @@ def compare_as_built(
     from ..model.evaluator import evaluate
 
     settings = MonteCarloSettings(samples=samples, seed=seed, max_torque_rmse=max_torque_rmse)
-    runs = {name: run_monte_carlo(x, spec, problem, settings) for name, x in designs.items()}
+    runs = {name: run_monte_carlo(x, spec, problem, settings, executor) for name, x in designs.items()}
     working = [r.E_T[r.works] for r in runs.values() if r.works.any()]
     top = max([float(np.percentile(e, 99.5)) for e in working] + [2 * max_torque_rmse])
     edges = np.linspace(0.0, top, bins + 1)

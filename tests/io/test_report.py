@@ -44,6 +44,7 @@ starts = 1
 step = 0.25
 max_inertia = 0.5
 max_mass = 0.5
+[executor]
 workers = 2
 """
 

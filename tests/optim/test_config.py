@@ -111,3 +111,16 @@ def test_command_line_values():
     with pytest.raises(ConfigError) as info:
         parse_numbers("1,x", 2, "target")
     assert info.value.key == "target"
+
+
+@pytest.mark.parametrize("table", ["scan", "pareto"])
+def test_older_workers_keys_are_read_as_executor_workers_with_a_deprecation(table):
+    with pytest.warns(FutureWarning, match=rf"{table}.workers is deprecated: write workers = 2 in the \[executor\]"):
+        config = config_from_dict({table: {"workers": 2}})
+    assert config.executor.workers == 2
+    assert "workers" not in config.pareto.to_dict() and "workers" not in config.scan.to_dict()
+    with pytest.warns(FutureWarning):
+        assert config_from_dict({table: {"workers": 2}, "executor": {"workers": 2}}).executor.workers == 2
+    with pytest.raises(ConfigError, match=rf"{table}.workers = 3 contradicts executor.workers = 2") as info:
+        config_from_dict({table: {"workers": 3}, "executor": {"workers": 2}})
+    assert info.value.key == f"{table}.workers"

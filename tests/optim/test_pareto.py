@@ -7,6 +7,7 @@ import pytest
 
 import cfb_pin.optim.pareto as pareto_module
 from cfb_pin.errors import ConfigError
+from cfb_pin.executor import ExecutorSettings
 from cfb_pin.model.evaluator import evaluate
 from cfb_pin.model.problem import PAPER_WEIGHTS
 from cfb_pin.optim.front import dominates
@@ -16,13 +17,16 @@ from cfb_pin.optim.pareto_quality import coverage
 from cfb_pin.optim.polish import PolishSettings
 from cfb_pin.optim.protocol import run_protocol, torque_only_problem
 
-SMALL = ParetoSettings(population=40, generations=25, epsilon_points=17, fronts=("M",), sweeps=1, workers=2)
-TINY = ParetoSettings(population=16, generations=5, epsilon_points=3, fronts=("M",), sweeps=0, workers=1)
+SMALL = ParetoSettings(population=40, generations=25, epsilon_points=17, fronts=("M",), sweeps=1)
+TINY = ParetoSettings(population=16, generations=5, epsilon_points=3, fronts=("M",), sweeps=0)
+ONE = ExecutorSettings(workers=1)
 
 
 @pytest.fixture(scope="module")
 def run(small_problem, tmp_path_factory):
-    return run_pareto(small_problem, tmp_path_factory.mktemp("pareto"), settings=SMALL, seed=0)
+    return run_pareto(
+        small_problem, tmp_path_factory.mktemp("pareto"), settings=SMALL, seed=0, executor=ExecutorSettings(workers=2)
+    )
 
 
 def _objectives(point, names=("E_T", "I_mean", "M")):
@@ -78,13 +82,13 @@ def test_epsilon_points_are_converged_kkt_points_no_nsga_design_beats(run):
 
 
 def test_resume_recomputes_nothing_and_an_interrupt_keeps_finished_points(small_problem, tmp_path, monkeypatch):
-    reference = run_pareto(small_problem, tmp_path / "a", settings=TINY, seed=1)
-    again = run_pareto(small_problem, tmp_path / "a", settings=TINY, seed=1, resume=True)
+    reference = run_pareto(small_problem, tmp_path / "a", settings=TINY, seed=1, executor=ONE)
+    again = run_pareto(small_problem, tmp_path / "a", settings=TINY, seed=1, resume=True, executor=ONE)
     assert again.computed == 0 and again.points == reference.points
     with pytest.raises(ConfigError, match="--resume"):
-        run_pareto(small_problem, tmp_path / "a", settings=TINY, seed=1)
+        run_pareto(small_problem, tmp_path / "a", settings=TINY, seed=1, executor=ONE)
     with pytest.raises(ConfigError, match="other settings"):
-        run_pareto(small_problem, tmp_path / "a", settings=TINY, seed=2, resume=True)
+        run_pareto(small_problem, tmp_path / "a", settings=TINY, seed=2, resume=True, executor=ONE)
 
     calls, real = [0], pareto_module.solve_task
 
@@ -96,9 +100,9 @@ def test_resume_recomputes_nothing_and_an_interrupt_keeps_finished_points(small_
 
     monkeypatch.setattr(pareto_module, "solve_task", interrupted)
     with pytest.raises(ParetoInterrupted):
-        run_pareto(small_problem, tmp_path / "b", settings=TINY, seed=1)
+        run_pareto(small_problem, tmp_path / "b", settings=TINY, seed=1, executor=ONE)
     monkeypatch.setattr(pareto_module, "solve_task", real)
-    resumed = run_pareto(small_problem, tmp_path / "b", settings=TINY, seed=1, resume=True)
+    resumed = run_pareto(small_problem, tmp_path / "b", settings=TINY, seed=1, resume=True, executor=ONE)
     assert resumed.computed == reference.computed - 2
     assert resumed.points == reference.points
 
@@ -125,9 +129,8 @@ def test_d_G_as_a_fourth_objective_uses_nsga3_and_a_d_G_front(small_problem, tmp
         fronts=("d_G",),
         epsilon_points=3,
         sweeps=0,
-        workers=1,
     )
-    result = run_pareto(small_problem, tmp_path, settings=settings, seed=0)
+    result = run_pareto(small_problem, tmp_path, settings=settings, seed=0, executor=ONE)
     assert result.nsga.algorithm == "NSGA3"
     F = [_objectives(p, settings.objectives) for p in result.points]
     assert not any(dominates(a, b) for a in F for b in F)

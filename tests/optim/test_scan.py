@@ -34,6 +34,7 @@ stall_generations = 800
 starts = 1
 [scan]
 step = 0.5
+[executor]
 workers = 2
 """
 JOBS = 5
