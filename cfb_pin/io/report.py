@@ -25,7 +25,8 @@ from ..optim.selection import com_offsets
 from .atomic import read_json, write_json_atomic, write_text_atomic
 from .design_file import design_from_json, problem_from_results
 from .folder import OutputFolder, verify_folder
-from .results import parameter_table, scan_table_rows, table_latex, table_markdown
+from .scan_table import scan_table_rows
+from .table_ii import parameter_table, table_latex, table_markdown
 
 __all__ = ["ResultsFolder", "ResponseSeries", "Report", "load_results", "load_responses", "build_report"]
 
@@ -227,51 +228,86 @@ def build_report(results_folder, out=None, validation=None, pareto=None) -> Repo
     return Report(tuple(files), drawn["data"], tuple(drawn["notes"]))
 
 
+@dataclass
+class _Sheet:
+    """What a report has drawn so far: the files, the numbers behind each figure, the notes on what was skipped."""
+
+    out: Path
+    files: list = field(default_factory=list)
+    data: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
+
+    def save(self, figure, stem: str, series: dict) -> None:
+        """Save ``figure`` as ``out/stem.png|pdf`` and keep the numbers it shows under ``stem``."""
+        self.files.extend(plots.save_figure(figure, self.out / stem))
+        self.data[stem] = {k: np.asarray(v, dtype=float).tolist() for k, v in series.items()}
+
+
 def _draw(results: ResultsFolder, validation_doc, validation_path: Path, out: Path, pareto=None):
     """Write every figure and table into ``out``; return (files, data, notes)."""
-    design, problem = results.design, results.problem
-    evaluation = evaluate(design, problem)
-    files, data, notes = [], {}, []
+    evaluation = evaluate(results.design, results.problem)
+    sheet = _Sheet(out)
+    _tables(sheet, results, evaluation)
+    _scan_figures(sheet, results)
+    _model_figures(sheet, results.design, results.problem, evaluation)
+    _validation_figures(sheet, results, evaluation, validation_doc, validation_path)
+    pareto_folder = Path(pareto) if pareto is not None else results.folder.parent / "pareto"
+    if (pareto_folder / "pareto.json").is_file():
+        _pareto_figures(pareto_folder, out, sheet.files, sheet.data)
+    elif pareto is not None:  # asked for, not found (no Pareto run beside the folder is not worth a note)
+        sheet.notes.append(f"pareto_fronts, pareto_parameters, pareto_torques: no pareto.json in {pareto_folder}")
+    _as_built_figures(results.folder, results.design, sheet.save, sheet.notes)
+    document = {"data": sheet.data, "notes": sheet.notes, "results": str(results.folder)}
+    sheet.files.append(write_json_atomic(out / "report.json", document))
+    return sheet.files, sheet.data, sheet.notes
 
-    def save(figure, stem, series):
-        files.extend(plots.save_figure(figure, out / stem))
-        data[stem] = {k: np.asarray(v, dtype=float).tolist() for k, v in series.items()}
 
+def _tables(sheet: _Sheet, results: ResultsFolder, evaluation) -> None:
+    """table2.md and table2.tex: the design in the layout of the paper's Table II."""
+    problem = results.problem
     weight_range = "[0, 0.5], step 0.1" if results.is_scan else "given"
-    rows = parameter_table(design, problem.weights, evaluation, problem, weight_range)
-    files.append(write_text_atomic(out / "table2.md", table_markdown(rows)))
-    files.append(write_text_atomic(out / "table2.tex", table_latex(rows)))
+    rows = parameter_table(results.design, problem.weights, evaluation, problem, weight_range)
+    sheet.files.append(write_text_atomic(sheet.out / "table2.md", table_markdown(rows)))
+    sheet.files.append(write_text_atomic(sheet.out / "table2.tex", table_latex(rows)))
 
-    if results.is_scan:
-        scan = results.document["scan"]
-        combos = scan_table_rows(scan["entries"], scan["selection"])
-        save(
-            plots.plot_weight_heatmaps(combos),
-            "heatmaps",
-            {key: [r[key] for r in combos] for key in ("w_I", "w_M", "E_T", "I_mean", "M", "d_G")},
-        )
-        save(
-            plots.plot_pareto(combos),
-            "pareto",
-            {"I_mean": [r["I_mean"] for r in combos], "E_T": [r["E_T"] for r in combos]},
-        )
-    else:
-        notes.append("heatmaps, pareto: the folder holds a single run, not a scan (python -m cfb_pin.optimize --scan)")
 
-    save(
+def _scan_figures(sheet: _Sheet, results: ResultsFolder) -> None:
+    """The weight heatmaps and the scan's Pareto view (a scan folder only)."""
+    if not results.is_scan:
+        sheet.notes.append(
+            "heatmaps, pareto: the folder holds a single run, not a scan (python -m cfb_pin.optimize --scan)"
+        )
+        return
+    scan = results.document["scan"]
+    combos = scan_table_rows(scan["entries"], scan["selection"])
+    sheet.save(
+        plots.plot_weight_heatmaps(combos),
+        "heatmaps",
+        {key: [r[key] for r in combos] for key in ("w_I", "w_M", "E_T", "I_mean", "M", "d_G")},
+    )
+    sheet.save(
+        plots.plot_pareto(combos),
+        "pareto",
+        {"I_mean": [r["I_mean"] for r in combos], "E_T": [r["E_T"] for r in combos]},
+    )
+
+
+def _model_figures(sheet: _Sheet, design: Design, problem: Problem, evaluation) -> None:
+    """Torque fit and model, the mechanism drawings, the stiffness map and the flexion animation."""
+    sheet.save(
         plots.plot_torque_fit(evaluation),
         "torque_fit",
         {"flexion": evaluation.flexion, "torque": evaluation.torque, "target": evaluation.target_torque},
     )
-    save(
+    sheet.save(
         plots.plot_torque_model(evaluation),
         "torque_model",
         {"flexion": evaluation.flexion, "torque": evaluation.torque, "stiffness": evaluation.samples["stiffness"]},
     )
-    save(plots.draw_branch(design, (0.0, 0.5, 1.0)), "mechanism_branch", {"flexions": [0.0, 0.5, 1.0]})
-    save(plots.draw_actuator(design, 0.697, 0.0, 0.3485), "mechanism_actuator", {"u1_u2_q": [0.697, 0.0, 0.3485]})
+    sheet.save(plots.draw_branch(design, (0.0, 0.5, 1.0)), "mechanism_branch", {"flexions": [0.0, 0.5, 1.0]})
+    sheet.save(plots.draw_actuator(design, 0.697, 0.0, 0.3485), "mechanism_actuator", {"u1_u2_q": [0.697, 0.0, 0.3485]})
     figure, grid = plots.plot_stiffness_map(design, problem.target, problem.workspace)
-    save(
+    sheet.save(
         figure,
         "stiffness_map",
         {
@@ -280,62 +316,46 @@ def _draw(results: ResultsFolder, validation_doc, validation_path: Path, out: Pa
             "stiffness_at_q0": grid.stiffness[int(np.argmin(np.abs(grid.output)))],
         },
     )
-    files.append(
-        plots.animate_flexion(
-            design,
-            out / "flexion_sweep.gif",
-            np.r_[
-                np.linspace(problem.workspace.start, problem.workspace.stop, 20),
-                np.linspace(problem.workspace.stop, problem.workspace.start, 20),
-            ],
-        )
-    )
+    ws = problem.workspace
+    sweep = np.r_[np.linspace(ws.start, ws.stop, 20), np.linspace(ws.stop, ws.start, 20)]
+    sheet.files.append(plots.animate_flexion(design, sheet.out / "flexion_sweep.gif", sweep))
 
+
+def _validation_figures(sheet: _Sheet, results: ResultsFolder, evaluation, validation_doc, validation_path) -> None:
+    """The multibody responses and (a scan with a validation sweep) the torque-fidelity figure."""
     if validation_doc is None:
-        notes.append(
+        sheet.notes.append(
             f"responses, torque_fidelity: no validation.json at {validation_path} "
             "(python -m cfb_pin.validate RESULTS/results.json --out RESULTS/validation)"
         )
-    else:
-        responses, mujoco = load_responses(validation_doc)
-        save(
-            plots.plot_responses(responses, mujoco or None),
-            "responses",
-            {**{f"{r.name}_q": r.q for r in responses}, **{f"{r.name}_reference": r.q_reference for r in responses}},
-        )
-        sweep = validation_doc.get("sweep")
-        if results.torque_only is not None and sweep:
-            only = evaluate(results.torque_only, problem)
-            density = problem.material.density
-            figure = plots.plot_torque_fidelity(
-                evaluation,
-                only,
-                sweep["series"]["flexion"],
-                sweep["series"]["torque"],
-                com_offsets(evaluation, density),
-                com_offsets(only, density),
-            )
-            save(
-                figure,
-                "torque_fidelity",
-                {
-                    "flexion": evaluation.flexion,
-                    "analytic": evaluation.torque,
-                    "multibody_flexion": sweep["series"]["flexion"],
-                    "multibody": sweep["series"]["torque"],
-                    "cost_ratios": [evaluation.I_mean / only.I_mean, evaluation.M / only.M, evaluation.d_G / only.d_G],
-                },
-            )
-        else:
-            notes.append("torque_fidelity: needs a scan (torque-only design) and the validation sweep")
-    pareto_folder = Path(pareto) if pareto is not None else results.folder.parent / "pareto"
-    if (pareto_folder / "pareto.json").is_file():
-        _pareto_figures(pareto_folder, out, files, data)
-    elif pareto is not None:  # asked for, not found (no Pareto run beside the folder is not worth a note)
-        notes.append(f"pareto_fronts, pareto_parameters, pareto_torques: no pareto.json in {pareto_folder}")
-    _as_built_figures(results.folder, design, save, notes)
-    files.append(write_json_atomic(out / "report.json", {"data": data, "notes": notes, "results": str(results.folder)}))
-    return files, data, notes
+        return
+    responses, mujoco = load_responses(validation_doc)
+    sheet.save(
+        plots.plot_responses(responses, mujoco or None),
+        "responses",
+        {**{f"{r.name}_q": r.q for r in responses}, **{f"{r.name}_reference": r.q_reference for r in responses}},
+    )
+    sweep = validation_doc.get("sweep")
+    if results.torque_only is None or not sweep:
+        sheet.notes.append("torque_fidelity: needs a scan (torque-only design) and the validation sweep")
+        return
+    only = evaluate(results.torque_only, results.problem)
+    density = results.problem.material.density
+    flexion, torque = sweep["series"]["flexion"], sweep["series"]["torque"]
+    figure = plots.plot_torque_fidelity(
+        evaluation, only, flexion, torque, com_offsets(evaluation, density), com_offsets(only, density)
+    )
+    sheet.save(
+        figure,
+        "torque_fidelity",
+        {
+            "flexion": evaluation.flexion,
+            "analytic": evaluation.torque,
+            "multibody_flexion": flexion,
+            "multibody": torque,
+            "cost_ratios": [evaluation.I_mean / only.I_mean, evaluation.M / only.M, evaluation.d_G / only.d_G],
+        },
+    )
 
 
 def _as_built_figures(folder: Path, design: Design, save, notes: list) -> None:

@@ -13,34 +13,24 @@ Layout of ``folder``::
 
 from __future__ import annotations
 
-import csv
-import io
 import platform
-from collections.abc import Mapping
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from ..model.design import PARAMETER_NAMES, PARAMETER_UNITS, TABLE_II, Design
+from ..model.design import PARAMETER_UNITS, TABLE_II, Design
 from ..model.evaluator import Evaluation, evaluate
-from ..model.geometry import pose
-from ..model.mass_properties import components
 from ..model.problem import Problem, Weights
 from ..optim.selection import com_offsets
 from .atomic import json_ready, read_json, write_json_atomic, write_text_atomic
+from .scan_table import scan_table_csv, scan_table_markdown, scan_table_rows
+from .table_ii import gear_inertia, parameter_table, table_csv, table_latex, table_markdown
 
 __all__ = [
     "RESULTS_SCHEMA",
-    "TABLE_COLUMNS",
     "versions",
-    "gear_inertia",
-    "parameter_table",
-    "table_markdown",
-    "table_csv",
-    "table_latex",
     "torque_figure",
-    "scan_table_rows",
     "heatmap_figure",
     "write_results",
     "write_scan_outputs",
@@ -50,31 +40,6 @@ __all__ = [
 
 #: Version of the results.json layout.
 RESULTS_SCHEMA = 1
-#: Columns of the paper's Table II.
-TABLE_COLUMNS = ("Parameter", "Symbol", "Unit", "Range/constraint", "Result")
-
-_ROWS = {  # name: (label, LaTeX symbol, plain symbol, decimals)
-    "l1": ("Link 1", r"$l_1$", "l1", 3),
-    "l2": ("Link 2", r"$l_2$", "l2", 3),
-    "l3": ("Link 3", r"$l_3$", "l3", 3),
-    "l4": ("Link 4", r"$l_4$", "l4", 3),
-    "theta0": ("Initial angle", r"$\theta_0$", "theta0", 4),
-    "k": ("Spring stiffness", r"$k$", "k", 4),
-    "b": ("Link width", r"$b$", "b", 3),
-    "t": ("Link thickness", r"$t$", "t", 3),
-    "t_g": ("Gear thickness", r"$t_g$", "t_g", 3),
-    "alpha_o": ("Gear ratio factor", r"$\alpha_o$", "alpha_o", 4),
-    "rho_h": ("Hole ratio", r"$\rho_h$", "rho_h", 4),
-}
-_UNITS_LATEX = {
-    "mm": "mm",
-    "rad": "rad",
-    "N/mm": "N/mm",
-    "-": "--",
-    "g": "g",
-    "g mm^2": r"$\mathrm{g\,mm^2}$",
-    "N mm": r"$\mathrm{N\,mm}$",
-}
 
 
 def versions() -> dict:
@@ -93,208 +58,11 @@ def versions() -> dict:
     }
 
 
-def gear_inertia(design: Design, density: float) -> float:
-    """I_g = m_g (r_o^2 + r_h^2) / 2 of the gear annulus, g mm^2."""
-    x = ca.DM(design.to_array())
-    gear = components(pose(0.0, x), x, density)[-1]
-    return float(gear.inertia)
-
-
-def _range(problem: Problem, name: str) -> str:
-    i = PARAMETER_NAMES.index(name)
-    lo, hi = problem.bounds.lower[i], problem.bounds.upper[i]
-    return f"[{lo:g}, {hi:g}]" if lo != hi else f"fixed at {lo:g}"
-
-
-def parameter_table(
-    design: Design, weights: Weights, evaluation: Evaluation, problem: Problem, weight_range: str = "given"
-) -> list[dict]:
-    """Rows of the paper's Table II for a design: weights, the 11 parameters, computed quantities.
-
-    Each row: ``parameter``, ``symbol`` (LaTeX), ``name`` (plain), ``unit``, ``range``, ``value`` (float)
-    and ``text`` (the value at the paper's precision).
-
-    Args:
-        design: The design.
-        weights: The weights it was optimized for.
-        evaluation: Its full evaluation on ``problem``.
-        problem: The design problem (bounds).
-        weight_range: Range text of w_I and w_M (e.g. ``[0, 0.5], step 0.1`` for a scan).
-    """
-    rows = _weight_rows(weights, weight_range)
-    for name in PARAMETER_NAMES:
-        label, symbol, plain, decimals = _ROWS[name]
-        value = getattr(design, name)
-        rows.append(
-            _row(label, symbol, plain, PARAMETER_UNITS[name], _range(problem, name), value, f"{value:.{decimals}f}")
-        )
-    for label, symbol, plain, unit, value, text in _computed(design, evaluation, problem.material.density):
-        text = text if text is not None else f"{value:.0f}"
-        rows.append(_row(label, symbol, plain, unit, "Computed", float(value), text))
-    return rows
-
-
-def _row(parameter: str, symbol: str, name: str, unit: str, range_text: str, value, text: str) -> dict:
-    return dict(parameter=parameter, symbol=symbol, name=name, unit=unit, range=range_text, value=value, text=text)
-
-
-def _weight_rows(weights: Weights, weight_range: str) -> list[dict]:
-    """w_T (1 - w_I - w_M), then w_I and w_M over ``weight_range``."""
-    rows = []
-    for label, name, value in (
-        ("Torque", "T", weights.torque),
-        ("Inertia", "I", weights.inertia),
-        ("Mass", "M", weights.mass),
-    ):
-        range_text = r"w_T = 1 - w_I - w_M >= 0" if name == "T" else weight_range
-        rows.append(_row(f"{label} weight", rf"$w_{name}$", f"w_{name}", "-", range_text, value, f"{value:.4f}"))
-    return rows
-
-
-def _computed(design: Design, evaluation: Evaluation, density: float) -> list[tuple]:
-    """(label, LaTeX symbol, plain symbol, unit, value, text or None for 0 decimals) of the computed rows."""
-    return [
-        ("Total mass", r"$M_{tot}$", "M", "g", evaluation.M, f"{evaluation.M:.1f}"),
-        ("Gear inertia", r"$I_g$", "I_g", "g mm^2", gear_inertia(design, density), None),
-        ("Torque RMSE", r"$E_T$", "E_T", "N mm", evaluation.E_T, f"{evaluation.E_T:.4f}"),
-        (
-            "Max torque error",
-            r"$e_{max}$",
-            "max_torque_error",
-            "N mm",
-            evaluation.max_torque_error,
-            f"{evaluation.max_torque_error:.4f}",
-        ),
-        (
-            "Mean equivalent inertia",
-            r"$\bar I_{eq}$",
-            "I_mean",
-            "g mm^2",
-            evaluation.I_mean,
-            f"{evaluation.I_mean:.0f}",
-        ),
-        ("Mean COM offset", r"$d_G$", "d_G", "mm", evaluation.d_G, f"{evaluation.d_G:.3f}"),
-        ("Objective", r"$J$", "J", "-", evaluation.J, f"{evaluation.J:.6f}"),
-    ]
-
-
-def table_markdown(rows: list[dict]) -> str:
-    """The table as GitHub Markdown."""
-    lines = ["| " + " | ".join(TABLE_COLUMNS) + " |", "|" + "---|" * len(TABLE_COLUMNS)]
-    for r in rows:
-        unit = r["unit"].replace("^2", "²") if r["unit"] != "-" else "–"
-        lines.append(f"| {r['parameter']} | {r['symbol']} | {unit} | {r['range']} | {r['text']} |")
-    return "\n".join(lines) + "\n"
-
-
-def table_csv(rows: list[dict]) -> str:
-    """The table as CSV (plain symbols, full-precision values)."""
-    stream = io.StringIO()
-    writer = csv.writer(stream, lineterminator="\n")
-    writer.writerow(["parameter", "symbol", "unit", "range", "value"])
-    for r in rows:
-        writer.writerow([r["parameter"], r["name"], r["unit"], r["range"], repr(float(r["value"]))])
-    return stream.getvalue()
-
-
-def _latex_range(text: str) -> str:
-    if text == r"w_T = 1 - w_I - w_M >= 0":
-        return r"$w_T=1-w_I-w_M,\; w_T\ge0$"
-    return text.replace("[", "$[").replace("]", "]$").replace(", ", ",") if text.startswith("[") else text
-
-
-def table_latex(
-    rows: list[dict], caption: str = "Main design parameters and optimization results of the CFB-CTE"
-) -> str:
-    """The table as a LaTeX ``table`` with booktabs rules, as in the paper."""
-    lines = [
-        r"\begin{table}[!t]",
-        rf"\caption{{{caption}}}",
-        r"\centering",
-        r"\begin{tabular}{lcclc}",
-        r"\toprule",
-        " & ".join(TABLE_COLUMNS) + r" \\",
-        r"\midrule",
-    ]
-    for r in rows:
-        lines.append(
-            f"{r['parameter']} & {r['symbol']} & {_UNITS_LATEX.get(r['unit'], r['unit'])} & "
-            f"{_latex_range(r['range'])} & {r['text']} " + r"\\"
-        )
-    lines += [r"\bottomrule", r"\end{tabular}", r"\end{table}"]
-    return "\n".join(lines) + "\n"
-
-
 def torque_figure(stem, evaluation: Evaluation, others: dict | None = None, title: str | None = None) -> list[Path]:
     """Write :func:`cfb_pin.plots.plot_torque_fit` as ``stem.png`` and ``stem.pdf``."""
     from ..plots import plot_torque_fit, save_figure
 
     return save_figure(plot_torque_fit(evaluation, others, title), stem)
-
-
-def scan_table_rows(entries, selection) -> list[dict]:
-    """One row per scan combination: weights, metrics, kept, score, selected.
-
-    Args:
-        entries: The scan entries (:class:`cfb_pin.optim.scan.ScanEntry`), or their stored records (the
-            ``scan.entries`` of a results.json: ``weights`` and ``metrics`` keys).
-        selection: The :class:`cfb_pin.optim.selection.Selection`, or its stored form (``scan.selection``).
-    """
-
-    def field(item, name):
-        return item[name] if isinstance(item, Mapping) else getattr(item, name)
-
-    index, kept, scores = (field(selection, name) for name in ("index", "kept", "scores"))
-    rows = []
-    for i, entry in enumerate(entries):
-        m = field(entry, "metrics")
-        weights = Weights.coerce(field(entry, "weights"))
-        score = scores[i]
-        rows.append(
-            {
-                "w_T": weights.torque,
-                "w_I": weights.inertia,
-                "w_M": weights.mass,
-                "E_T": m["E_T"],
-                "max_torque_error": m.get("max_torque_error"),
-                "I_mean": m["I_mean"],
-                "M": m["M"],
-                "d_G": m["d_G"],
-                "J": m["J"],
-                "feasible": bool(m["feasible"]),
-                "kept": bool(kept[i]),
-                "score": float(score) if score is not None and np.isfinite(score) else None,
-                "selected": i == index,
-            }
-        )
-    return rows
-
-
-def _scan_markdown(rows) -> str:
-    head = (
-        "| w_T | w_I | w_M | E_T (N mm) | e_max (N mm) | I_mean (g mm²) | M (g) | d_G (mm) | J | feasible | kept "
-        "| score |"
-    )
-    lines = [head, "|" + "---|" * 12]
-    for r in rows:
-        score = "–" if r["score"] is None else f"{r['score']:.4f}"
-        mark = " **(selected)**" if r["selected"] else ""
-        e_max = "–" if r["max_torque_error"] is None else f"{r['max_torque_error']:.4f}"
-        lines.append(
-            f"| {r['w_T']:.1f} | {r['w_I']:.1f} | {r['w_M']:.1f} | {r['E_T']:.4f} | {e_max} | {r['I_mean']:.0f} | "
-            f"{r['M']:.2f} | {r['d_G']:.3f} | {r['J']:.6f} | {'yes' if r['feasible'] else 'no'} | "
-            f"{'yes' if r['kept'] else 'no'} | {score}{mark} |"
-        )
-    return "\n".join(lines) + "\n"
-
-
-def _scan_csv(rows) -> str:
-    stream = io.StringIO()
-    writer = csv.DictWriter(stream, fieldnames=list(rows[0]), lineterminator="\n")
-    writer.writeheader()
-    for r in rows:
-        writer.writerow({k: ("" if v is None else repr(v) if isinstance(v, float) else v) for k, v in r.items()})
-    return stream.getvalue()
 
 
 def heatmap_figure(stem, rows: list[dict]) -> list[Path]:
@@ -396,8 +164,8 @@ def write_scan_outputs(folder, entries, selection) -> list[Path]:
     folder = Path(folder)
     rows = scan_table_rows(entries, selection)
     paths = [
-        write_text_atomic(folder / "scan_table.md", _scan_markdown(rows)),
-        write_text_atomic(folder / "scan_table.csv", _scan_csv(rows)),
+        write_text_atomic(folder / "scan_table.md", scan_table_markdown(rows)),
+        write_text_atomic(folder / "scan_table.csv", scan_table_csv(rows)),
     ]
     if len({r["w_I"] for r in rows}) > 1 and len({r["w_M"] for r in rows}) > 1:
         paths += heatmap_figure(folder / "heatmap", rows)

@@ -14,8 +14,6 @@ compliant constraints, so their gaps are small but not zero; they are reported.
 
 from __future__ import annotations
 
-import math
-import time as _time
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,6 +26,7 @@ from ..model.conditions import Condition
 from ..model.design import Design
 from ..units import nmm_to_nm
 from .response import EngineResponse
+from .stepping import run_condition
 
 __all__ = [
     "DEFAULT_TIME_STEP",
@@ -169,46 +168,42 @@ def simulate_condition_drake(
     """
     analysis = require("pydrake.systems.analysis")
     model = build_plant(actuator_drake_urdf(design, layout=layout), time_step=time_step, carrier_joints=CARRIER_JOINTS)
-    plant = model.plant
-    simulator = analysis.Simulator(plant)
+    simulator = analysis.Simulator(model.plant)
     context = simulator.get_mutable_context()
+    (u1, du1, _), (u2, du2, _) = condition.inputs(0.0)
+    _set_state(
+        model,
+        context,
+        {"carrier_1": u1, "carrier_2": u2, **(initial_positions or {})},
+        {"carrier_1": du1, "carrier_2": du2, **(initial_velocities or {})},
+    )
+    advance, read = _stepping(model, simulator, context, condition)
+    return run_condition("drake", condition, model.time_step, record_interval, advance, read, _SETTINGS)
+
+
+#: Engine settings recorded in every Drake response.
+_SETTINGS = {
+    "solver": "SAP",
+    "carrier_rotor_inertia_kgm2": CARRIER_ROTOR_INERTIA,
+    "welds": "fixed joints (re-rooted), pins: ball constraints",
+}
+
+
+def _stepping(model: DrakeModel, simulator, context, condition: Condition):
+    """(advance(step), read()) of :func:`~cfb_pin.multibody.stepping.run_condition` on an initialised plant."""
+    plant, h = model.plant, model.time_step
     joints = {n: plant.GetJointByName(n, model.model_instance) for n in CARRIER_JOINTS + (OUTPUT_JOINT,)}
     cq = [joints[n].position_start() for n in CARRIER_JOINTS]
     cv = [joints[n].velocity_start() for n in CARRIER_JOINTS]
     out_q, out_v = joints[OUTPUT_JOINT].position_start(), joints[OUTPUT_JOINT].velocity_start()
-    (u1, du1, _), (u2, du2, _) = condition.inputs(0.0)
-    carriers0 = {"carrier_1": u1, "carrier_2": u2}
-    _set_state(
-        model,
-        context,
-        {**carriers0, **(initial_positions or {})},
-        {"carrier_1": du1, "carrier_2": du2, **(initial_velocities or {})},
-    )
     actuation = plant.get_actuation_input_port(model.model_instance)
     applied = plant.get_applied_generalized_force_input_port()
     tau = np.zeros(plant.num_velocities())
     actuation.FixValue(context, np.zeros(2))
     applied.FixValue(context, tau)
     simulator.Initialize()
-    h = model.time_step
-    steps = max(1, int(math.ceil(condition.duration / h - 1e-9)))
-    every = max(1, int(round(record_interval / h)))
-    records = {k: [] for k in ("time", "u1", "u2", "q", "gap")}
 
-    def record(t):
-        q = plant.GetPositions(context)
-        for key, value in (
-            ("time", t),
-            ("u1", q[cq[0]]),
-            ("u2", q[cq[1]]),
-            ("q", q[out_q]),
-            ("gap", float(np.max(ball_gaps(model, context)))),
-        ):
-            records[key].append(float(value))
-
-    record(0.0)
-    start = _time.perf_counter()
-    for step in range(1, steps + 1):
+    def advance(step: int) -> None:
         t = (step - 1) * h
         (_, _, a1), (_, _, a2) = condition.inputs(t)
         actuation.FixValue(context, CARRIER_ROTOR_INERTIA * np.array([a1, a2], dtype=float))
@@ -220,18 +215,9 @@ def simulate_condition_drake(
         q[cq], v[cv] = (u1, u2), (du1, du2)
         plant.SetPositions(context, q)
         plant.SetVelocities(context, v)
-        if step % every == 0 or step == steps:
-            record(step * h)
-    wall = _time.perf_counter() - start
-    return EngineResponse.from_records(
-        "drake",
-        condition.name,
-        records,
-        h,
-        wall,
-        {
-            "solver": "SAP",
-            "carrier_rotor_inertia_kgm2": CARRIER_ROTOR_INERTIA,
-            "welds": "fixed joints (re-rooted), pins: ball constraints",
-        },
-    )
+
+    def read() -> dict:
+        q = plant.GetPositions(context)
+        return {"u1": q[cq[0]], "u2": q[cq[1]], "q": q[out_q], "gap": float(np.max(ball_gaps(model, context)))}
+
+    return advance, read

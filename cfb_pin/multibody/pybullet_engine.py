@@ -17,11 +17,9 @@ output damping (URDF ``<dynamics damping>``) and the load are applied as a joint
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 import sys
 import tempfile
-import time as _time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,6 +35,7 @@ from ..model.conditions import Condition
 from ..model.design import Design
 from ..units import nmm_to_nm
 from .response import EngineResponse, rotation_angle
+from .stepping import run_condition
 
 __all__ = [
     "DEFAULT_TIME_STEP",
@@ -181,6 +180,14 @@ def load_pybullet_model(
     client = p.connect(p.DIRECT) if client is None else client
     p.setGravity(0, 0, 0, physicsClientId=client)
     p.setTimeStep(float(time_step), physicsClientId=client)
+    body, joints, links = _load_tree(p, tree, urdf_text, client)
+    closures = _close_loops(p, tree, body, links, kinds, max_force, client)
+    damping = {j.name: j.damping for j in tree.joints if j.damping > 0}
+    return PybulletModel(client, body, joints, links, closures, _springs(tree, links), damping, float(time_step))
+
+
+def _load_tree(p, tree, urdf_text: str, client: int) -> tuple[int, dict, dict]:
+    """(body, {joint: index}, {link: index}) of the URDF's tree, massless links at zero mass, no damping or motors."""
     with tempfile.TemporaryDirectory(prefix="cfb_pin_pybullet_") as folder:
         path = write_text_atomic(Path(folder) / f"{tree.name}.urdf", urdf_text)
         with _quiet():
@@ -197,6 +204,11 @@ def load_pybullet_model(
             p.changeDynamics(body, index, mass=0.0, localInertiaDiagonal=[0.0, 0.0, 0.0], physicsClientId=client)
     for index in joints.values():
         p.setJointMotorControl2(body, index, p.VELOCITY_CONTROL, force=0.0, physicsClientId=client)
+    return body, joints, links
+
+
+def _close_loops(p, tree, body: int, links: dict, kinds: dict, max_force: float, client: int) -> tuple:
+    """One constraint between the two frames of every loop joint (point-to-point pins, fixed welds)."""
     closures = []
     for loop in tree.loop_joints:
         frames = []
@@ -219,6 +231,11 @@ def load_pybullet_model(
         )
         p.changeConstraint(constraint, maxForce=float(max_force), physicsClientId=client)
         closures.append(PybulletClosure(loop.name, loop.type, constraint, a, fa, b, fb))
+    return tuple(closures)
+
+
+def _springs(tree, links: dict) -> tuple:
+    """The URDF's springs, each end as (link index, point in the link frame, m)."""
     springs = []
     for spring in tree.springs:
         ends = []
@@ -235,8 +252,7 @@ def load_pybullet_model(
                 spring.name, ends[0][0], ends[0][1], ends[1][0], ends[1][1], spring.stiffness, spring.rest_length
             )
         )
-    damping = {j.name: j.damping for j in tree.joints if j.damping > 0}
-    return PybulletModel(client, body, joints, links, tuple(closures), tuple(springs), damping, float(time_step))
+    return tuple(springs)
 
 
 def link_point(model: PybulletModel, link: int, frame: np.ndarray) -> np.ndarray:
@@ -329,19 +345,8 @@ def _run(p, model, condition, record_interval, positions, velocities) -> EngineR
     carriers = [model.joints[n] for n in CARRIER_JOINTS]
     output = model.joints[OUTPUT_JOINT]
     damping = model.damping.get(OUTPUT_JOINT, 0.0)
-    steps = max(1, int(math.ceil(condition.duration / h - 1e-9)))
-    every = max(1, int(round(record_interval / h)))
-    records = {k: [] for k in ("time", "u1", "u2", "q", "gap", "angle")}
 
-    def record(t):
-        gap, angle = loop_gaps(model)
-        values = (t, *(p.getJointState(body, j, physicsClientId=client)[0] for j in (*carriers, output)), gap, angle)
-        for key, value in zip(records, values):
-            records[key].append(float(value))
-
-    record(0.0)
-    start = _time.perf_counter()
-    for step in range(1, steps + 1):
+    def advance(step: int) -> None:
         t = (step - 1) * h
         (u1, du1, _), (u2, du2, _) = condition.inputs(step * h)
         for joint, rate in zip(carriers, (du1, du2)):
@@ -360,18 +365,18 @@ def _run(p, model, condition, record_interval, positions, velocities) -> EngineR
         p.stepSimulation(physicsClientId=client)
         for joint, value, rate in zip(carriers, (u1, u2), (du1, du2)):
             p.resetJointState(body, joint, float(value), float(rate), physicsClientId=client)
-        if step % every == 0 or step == steps:
-            record(step * h)
-    wall = _time.perf_counter() - start
-    return EngineResponse.from_records(
-        "pybullet",
-        condition.name,
-        records,
-        h,
-        wall,
-        {
-            "constraints": "createConstraint (point2point pins, fixed welds)",
-            "max_constraint_force_N": MAX_CONSTRAINT_FORCE,
-            "springs": "applyExternalForce each step",
-        },
-    )
+
+    def read() -> dict:
+        gap, angle = loop_gaps(model)
+        u1, u2, q = (p.getJointState(body, j, physicsClientId=client)[0] for j in (*carriers, output))
+        return {"u1": u1, "u2": u2, "q": q, "gap": gap, "angle": angle}
+
+    return run_condition("pybullet", condition, h, record_interval, advance, read, _SETTINGS)
+
+
+#: Engine settings recorded in every PyBullet response.
+_SETTINGS = {
+    "constraints": "createConstraint (point2point pins, fixed welds)",
+    "max_constraint_force_N": MAX_CONSTRAINT_FORCE,
+    "springs": "applyExternalForce each step",
+}
