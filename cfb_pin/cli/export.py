@@ -26,8 +26,6 @@ DEFAULT_FORMATS = ("urdf", "mjcf")
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (``--help`` lists every option with its unit)."""
-    defaults = ActuatorLayout()
-    mjcf_defaults = MjcfOptions()
     parser = argparse.ArgumentParser(
         prog="python -m cfb_pin.export",
         description="Write cfb_cte.urdf (one CFB-CTE branch), vsa.urdf (the antagonistic actuator) and vsa.xml "
@@ -55,6 +53,20 @@ def build_parser() -> argparse.ArgumentParser:
         "(cfb_cte.drake.urdf, vsa.drake.urdf), usd (vsa.usda, needs usd-core), reduced (vsa_reduced.json, "
         "vsa_reduced.csv) (default: urdf mjcf)",
     )
+    _layout_options(parser)
+    _mjcf_options(parser)
+    parser.add_argument(
+        "--check",
+        action="store_true",
+        help="read the written files back (Pinocchio, yourdfpy, MuJoCo if installed) and print a "
+        "summary: masses, loops, degrees of freedom",
+    )
+    return parser
+
+
+def _layout_options(parser: argparse.ArgumentParser) -> None:
+    """The actuator layout group: branch planes, output and Oldham discs (mm), damping, density."""
+    defaults = ActuatorLayout()
     layout = parser.add_argument_group("actuator layout (paper leaves these open; MODEL.md s. 10)")
     layout.add_argument(
         "--branch-plane-offset",
@@ -86,6 +98,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="material density of links, gear, output and Oldham parts, g/mm^3 (default: the results folder's, "
         f"else aluminium {ALUMINIUM_DENSITY})",
     )
+
+
+def _mjcf_options(parser: argparse.ArgumentParser) -> None:
+    """The MJCF simulation settings group: time step, carrier servos."""
+    mjcf_defaults = MjcfOptions()
     mjcf = parser.add_argument_group("MJCF simulation settings")
     mjcf.add_argument(
         "--timestep",
@@ -102,13 +119,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="add position servos carrier_1_servo / carrier_2_servo with this gain, N m/rad "
         "(default: none; the simulation prescribes the carriers)",
     )
-    parser.add_argument(
-        "--check",
-        action="store_true",
-        help="read the written files back (Pinocchio, yourdfpy, MuJoCo if installed) and print a "
-        "summary: masses, loops, degrees of freedom",
-    )
-    return parser
 
 
 def export(

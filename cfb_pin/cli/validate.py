@@ -42,6 +42,17 @@ def build_parser() -> argparse.ArgumentParser:
         "constrained dynamics under the single / opposite / same input conditions, a quasi-static "
         "branch torque sweep, an energy check and (optionally) MuJoCo as a second engine.",
     )
+    _design_options(parser)
+    _simulation_options(parser)
+    _check_options(parser)
+    _engine_options(parser)
+    parser.add_argument("--no-figures", action="store_true", help="write validation.json only")
+    parser.add_argument("--quiet", action="store_true", help="print only the results table")
+    return parser
+
+
+def _design_options(parser: argparse.ArgumentParser) -> None:
+    """The design, the output folder and the conditions."""
     parser.add_argument(
         "design",
         nargs="?",
@@ -54,6 +65,10 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="FILE",
         help="JSON list of conditions {name, u1, u2, duration [s], load [N mm]} replacing the defaults",
     )
+
+
+def _simulation_options(parser: argparse.ArgumentParser) -> None:
+    """Time steps, recording, damping, sweep samples and density of the Pinocchio run."""
     parser.add_argument(
         "--ramp-time", type=float, default=1.0, help="duration of the default quintic ramps, s (default 1.0)"
     )
@@ -98,6 +113,10 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="G_PER_MM3",
         help="material density of every part, g/mm^3 (default: the results file's material, else aluminium 2.7e-3)",
     )
+
+
+def _check_options(parser: argparse.ArgumentParser) -> None:
+    """Which checks run (sweep, energy, step halving)."""
     parser.add_argument("--no-sweep", action="store_true", help="skip the quasi-static sweep")
     parser.add_argument("--no-energy", action="store_true", help="skip the energy check")
     parser.add_argument(
@@ -105,6 +124,10 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="re-run every condition at half the time step and report the change in q(t), rad",
     )
+
+
+def _engine_options(parser: argparse.ArgumentParser) -> None:
+    """MuJoCo and the cross-engine table (Drake, PyBullet)."""
     parser.add_argument(
         "--mujoco",
         choices=("auto", "on", "off"),
@@ -132,9 +155,6 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--pybullet-time-step", type=float, default=None, help="PyBullet step, s (default: the engine's, 2.5e-4)"
     )
-    parser.add_argument("--no-figures", action="store_true", help="write validation.json only")
-    parser.add_argument("--quiet", action="store_true", help="print only the results table")
-    return parser
 
 
 def _engine_list(text: str) -> tuple[str, ...]:

@@ -98,8 +98,6 @@ def write_results(
     Returns:
         The files written.
     """
-    from ..description.urdf import write_urdfs
-
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     weights = Weights.coerce(record["weights"])
@@ -107,7 +105,26 @@ def write_results(
     design = Design.from_dict(record["design"])
     evaluation = evaluate(design, problem)
     reference = evaluate(TABLE_II, problem)
-    density = problem.material.density
+    paths = _tables_and_figures(folder, design, evaluation, reference, problem, compare, weight_range)
+    document = {
+        "schema": RESULTS_SCHEMA,
+        "kind": kind,
+        **record,
+        **_derived(design, evaluation, reference, problem),
+        "settings": settings or {},
+        "versions": versions(),
+        **(extra or {}),
+    }
+    document["files"] = sorted(str(p.relative_to(folder)) for p in paths) + ["results.json"]
+    paths.append(write_json_atomic(folder / "results.json", json_ready(document)))
+    return paths
+
+
+def _tables_and_figures(folder: Path, design, evaluation, reference, problem, compare, weight_range) -> list[Path]:
+    """table.md/.csv/.tex, the torque figure (beside Table II and ``compare``) and the URDFs of the design."""
+    from ..description.urdf import write_urdfs
+
+    weights = problem.weights
     rows = parameter_table(design, weights, evaluation, problem, weight_range)
     paths = [
         write_text_atomic(folder / "table.md", table_markdown(rows)),
@@ -124,11 +141,13 @@ def write_results(
         title=f"weights ({weights.torque:g}, {weights.inertia:g}, {weights.mass:g})",
     )
     paths += write_urdfs(design, folder / "urdf", material=problem.material)
-    offsets = com_offsets(evaluation, density)
-    document = {
-        "schema": RESULTS_SCHEMA,
-        "kind": kind,
-        **record,
+    return paths
+
+
+def _derived(design: Design, evaluation: Evaluation, reference: Evaluation, problem: Problem) -> dict:
+    """The results.json keys after the record: units, derived quantities, the Table II reference, the problem."""
+    density = problem.material.density
+    return {
         "units": {
             **PARAMETER_UNITS,
             "E_T": "N mm",
@@ -141,7 +160,7 @@ def write_results(
         },
         "derived": {
             "gear_inertia": gear_inertia(design, density),
-            "d_G_sd": float(np.std(offsets)),
+            "d_G_sd": float(np.std(com_offsets(evaluation, density))),
         },
         "reference": {
             "name": "Table II",
@@ -150,13 +169,7 @@ def write_results(
             "gear_inertia": gear_inertia(TABLE_II, density),
         },
         "problem": problem.to_dict(),
-        "settings": settings or {},
-        "versions": versions(),
-        **(extra or {}),
     }
-    document["files"] = sorted(str(p.relative_to(folder)) for p in paths) + ["results.json"]
-    paths.append(write_json_atomic(folder / "results.json", json_ready(document)))
-    return paths
 
 
 def write_scan_outputs(folder, entries, selection) -> list[Path]:

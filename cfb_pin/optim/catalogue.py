@@ -150,6 +150,53 @@ def _shared_settings(problem: Problem, ga: GASettings, polish: PolishSettings, s
     )
 
 
+def _row_jobs(rows, problem: Problem, shared: dict, ga: GASettings, polish: PolishSettings, seed: int) -> list:
+    """One task per row: its problem, seed (row seed or ``seed``, with its weights) and fingerprint."""
+    jobs = []
+    for row in rows:
+        row_problem = row.problem(problem)
+        row_seed = weights_seed(seed if row.seed is None else row.seed, row_problem.weights)
+        digest = json_digest(
+            json_ready({"shared": shared, "problem": row_problem.to_dict(), "seed": row_seed, "id": row.id})
+        )
+        jobs.append(ProtocolJob("id", row.id, row_problem, row_seed, digest, ga, polish))
+    return jobs
+
+
+def _run_rows(folder: Path, rows, jobs: list, executor, progress: bool, on_row) -> tuple[dict, int]:
+    """({id: entry} of every row, how many were computed): rows on disk are loaded, the others run.
+
+    Raises:
+        CatalogueInterrupted: On Ctrl-C.
+    """
+    entries = {}
+    for row, job in zip(rows, jobs):
+        record = load_record(folder / ROWS_FOLDER / row.id / "row.json", job.fingerprint_hash)
+        if record is not None:
+            entries[row.id] = CatalogueEntry(row, job.problem, job.seed, record, computed=False)
+    pending = [(row, job) for row, job in zip(rows, jobs) if row.id not in entries]
+
+    def store(index: int, outcome) -> None:  # in this process, as each row finishes
+        row, job = pending[index]
+        if isinstance(outcome, TaskFailure):
+            entries[row.id] = CatalogueEntry(row, job.problem, job.seed, None, outcome.error, outcome.details)
+            return
+        entry = entries[row.id] = CatalogueEntry(row, job.problem, job.seed, outcome)
+        if on_row is not None:
+            on_row(entry)
+        write_json_atomic(folder / ROWS_FOLDER / row.id / "row.json", outcome)
+
+    tasks = [job for _, job in pending]
+    try:
+        run_tasks(_run_row, tasks, executor, on_result=store, label="catalogue", progress=progress)
+    except KeyboardInterrupt:
+        finished = sum(
+            load_record(folder / ROWS_FOLDER / j.name / "row.json", j.fingerprint_hash) is not None for j in jobs
+        )
+        raise CatalogueInterrupted(finished, len(jobs), folder) from None
+    return entries, len(pending)
+
+
 def run_catalogue(
     rows: Sequence[CatalogueRow],
     folder,
@@ -190,49 +237,12 @@ def run_catalogue(
     shared = _shared_settings(problem, ga_settings, polish_settings, seed)
     started = (folder / ROWS_FOLDER).exists()
     check_batch_folder(folder, _SETTINGS_FILE, shared, resume, what="catalogue", started=started, items="rows")
-    jobs = []
-    for row in rows:  # every row is checked before anything runs
-        row_problem = row.problem(problem)
-        row_seed = weights_seed(seed if row.seed is None else row.seed, row_problem.weights)
-        digest = json_digest(
-            json_ready({"shared": shared, "problem": row_problem.to_dict(), "seed": row_seed, "id": row.id})
-        )
-        jobs.append(ProtocolJob("id", row.id, row_problem, row_seed, digest, ga_settings, polish_settings))
+    jobs = _row_jobs(rows, problem, shared, ga_settings, polish_settings, seed)  # every row checked first
     write_json_atomic(folder / _SETTINGS_FILE, shared)
-    entries = {}
-    for row, job in zip(rows, jobs):
-        record = load_record(folder / ROWS_FOLDER / row.id / "row.json", job.fingerprint_hash)
-        if record is not None:
-            entries[row.id] = CatalogueEntry(row, job.problem, job.seed, record, computed=False)
-    pending = [(row, job) for row, job in zip(rows, jobs) if row.id not in entries]
-
-    def store(index: int, outcome) -> None:  # in this process, as each row finishes
-        row, job = pending[index]
-        if isinstance(outcome, TaskFailure):
-            entries[row.id] = CatalogueEntry(row, job.problem, job.seed, None, outcome.error, outcome.details)
-            return
-        entry = entries[row.id] = CatalogueEntry(row, job.problem, job.seed, outcome)
-        if on_row is not None:
-            on_row(entry)
-        write_json_atomic(folder / ROWS_FOLDER / row.id / "row.json", outcome)
-
-    try:
-        run_tasks(
-            _run_row,
-            [job for _, job in pending],
-            executor,
-            on_result=store,
-            label="catalogue",
-            progress=progress,
-        )
-    except KeyboardInterrupt:
-        finished = sum(
-            load_record(folder / ROWS_FOLDER / j.name / "row.json", j.fingerprint_hash) is not None for j in jobs
-        )
-        raise CatalogueInterrupted(finished, len(jobs), folder) from None
+    entries, computed = _run_rows(folder, rows, jobs, executor, progress, on_row)
     return CatalogueResult(
         entries=tuple(entries[row.id] for row in rows),
         folder=folder,
-        computed=len(pending),
+        computed=computed,
         seconds=time.perf_counter() - start,
     )

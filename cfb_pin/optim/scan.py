@@ -206,6 +206,35 @@ def _jobs(problem, scan_settings, ga_settings, polish_settings, seed, digest) ->
     return jobs
 
 
+def _run_pending(
+    scan_folder: Path, jobs: list[ProtocolJob], digest: str, executor: ExecutorSettings | None, progress: bool
+) -> tuple[dict, int]:
+    """({name: record} of every combination, how many were computed): those on disk are loaded, the others run.
+
+    Raises:
+        BatchError: Some combinations raised (the others are on disk).
+        ScanInterrupted: On Ctrl-C.
+    """
+    records = {job.name: _load(scan_folder / f"{job.name}.json", digest) for job in jobs}
+    records = {name: record for name, record in records.items() if record is not None}
+    pending = [job for job in jobs if job.name not in records]
+
+    def store(index: int, record) -> None:  # in this process, as each combination finishes
+        if not isinstance(record, TaskFailure):
+            write_json_atomic(scan_folder / f"{record['name']}.json", record)
+            records[record["name"]] = record
+
+    try:
+        outcomes = run_tasks(run_protocol_job, pending, executor, on_result=store, label="scan", progress=progress)
+    except KeyboardInterrupt:
+        finished = sum(_load(scan_folder / f"{job.name}.json", digest) is not None for job in jobs)
+        raise ScanInterrupted(finished, len(jobs), scan_folder) from None
+    failures = [(job.name, outcome) for job, outcome in zip(pending, outcomes) if isinstance(outcome, TaskFailure)]
+    if failures:
+        raise BatchError("scan", failures, len(jobs), scan_folder)
+    return records, len(pending)
+
+
 def run_scan(
     problem: Problem,
     folder,
@@ -249,23 +278,7 @@ def run_scan(
     check_batch_folder(scan_folder, _FINGERPRINT_FILE, fingerprint, resume, what="scan", started=started, items="files")
     write_json_atomic(scan_folder / _FINGERPRINT_FILE, fingerprint)
     jobs = _jobs(problem, scan_settings, ga_settings, polish_settings, seed, digest)
-    records = {job.name: _load(scan_folder / f"{job.name}.json", digest) for job in jobs}
-    records = {name: record for name, record in records.items() if record is not None}
-    pending = [job for job in jobs if job.name not in records]
-
-    def store(index: int, record) -> None:  # in this process, as each combination finishes
-        if not isinstance(record, TaskFailure):
-            write_json_atomic(scan_folder / f"{record['name']}.json", record)
-            records[record["name"]] = record
-
-    try:
-        outcomes = run_tasks(run_protocol_job, pending, executor, on_result=store, label="scan", progress=progress)
-    except KeyboardInterrupt:
-        finished = sum(_load(scan_folder / f"{job.name}.json", digest) is not None for job in jobs)
-        raise ScanInterrupted(finished, len(jobs), scan_folder) from None
-    failures = [(job.name, outcome) for job, outcome in zip(pending, outcomes) if isinstance(outcome, TaskFailure)]
-    if failures:
-        raise BatchError("scan", failures, len(jobs), scan_folder)
+    records, computed = _run_pending(scan_folder, jobs, digest, executor, progress)
     entries = tuple(ScanEntry.from_record(records[job.name]) for job in jobs if job.name != TORQUE_ONLY_NAME)
     torque_only = ScanEntry.from_record(records[TORQUE_ONLY_NAME]) if TORQUE_ONLY_NAME in records else None
     return ScanResult(
@@ -273,7 +286,7 @@ def run_scan(
         torque_only=torque_only,
         folder=folder,
         fingerprint=fingerprint,
-        computed=len(pending),
+        computed=computed,
         seconds=time.perf_counter() - start,
     )
 

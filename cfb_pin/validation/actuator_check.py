@@ -256,30 +256,49 @@ def check_actuator(
     """
     problem = spec.problem() if problem is None else problem
     grid = actuator_map(design, *spec.grid(), multibody=multibody)
-    requirements = _stiffness_requirements(spec, grid)
+    flexions = np.concatenate([grid.flexion_1.ravel(), grid.flexion_2.ravel()])
+    branch_mass = evaluate(design, problem).M
+    requirements = [
+        *_stiffness_requirements(spec, grid),
+        _torque_requirement(spec, grid),
+        _workspace_requirement(problem, flexions),
+        _dead_point_requirement(design, problem, flexions),
+    ]
+    if spec.mass_budget is not None:
+        requirements.append(_mass_requirement(spec, grid, branch_mass))
+    if grid.multibody_torque is not None:
+        requirements.append(_agreement_requirement(grid))
+    return ActuatorCheck(spec=spec, design=design, map=grid, requirements=tuple(requirements), branch_mass=branch_mass)
+
+
+def _torque_requirement(spec: ActuatorSpec, grid: ActuatorMap) -> Requirement:
+    """The torque capacity: the largest |torque| on the grid, the smaller of the models, N mm."""
     torques = [grid.torque] + ([grid.multibody_torque] if grid.multibody_torque is not None else [])
     capacity = min(float(np.max(np.abs(t))) for t in torques)
-    requirements.append(
-        Requirement(
-            "torque",
-            f">= {_t_text(spec.torque)} within +-{spec.deflection:g} rad",
-            f"{_t_text(capacity)} (largest |torque| on the grid, the smaller of the models)",
-            capacity,
-            capacity >= spec.torque,
-        )
+    return Requirement(
+        "torque",
+        f">= {_t_text(spec.torque)} within +-{spec.deflection:g} rad",
+        f"{_t_text(capacity)} (largest |torque| on the grid, the smaller of the models)",
+        capacity,
+        capacity >= spec.torque,
     )
-    flexions = np.concatenate([grid.flexion_1.ravel(), grid.flexion_2.ravel()])
+
+
+def _workspace_requirement(problem: Problem, flexions: np.ndarray) -> Requirement:
+    """Every branch flexion of the grid within the problem's workspace, rad."""
     ws = problem.workspace
     low, high = float(flexions.min()), float(flexions.max())
-    requirements.append(
-        Requirement(
-            "flexion_workspace",
-            f"branch flexions within the workspace [{ws.start:g}, {ws.stop:g}] rad",
-            f"[{low:.4g}, {high:.4g}] rad",
-            max(ws.start - low, high - ws.stop),
-            ws.start - 1e-12 <= low and high <= ws.stop + 1e-12,
-        )
+    return Requirement(
+        "flexion_workspace",
+        f"branch flexions within the workspace [{ws.start:g}, {ws.stop:g}] rad",
+        f"[{low:.4g}, {high:.4g}] rad",
+        max(ws.start - low, high - ws.stop),
+        ws.start - 1e-12 <= low and high <= ws.stop + 1e-12,
     )
+
+
+def _dead_point_requirement(design: Design, problem: Problem, flexions: np.ndarray) -> Requirement:
+    """The branches close, stay crossed and transmit at >= the dead-point angle at every grid flexion, deg."""
     states = _branch_states(design, problem, flexions)
     sines = np.minimum(np.abs(states["sin_input"]), np.abs(states["sin_coupler"]))
     closes = bool(
@@ -287,38 +306,36 @@ def check_actuator(
     )
     limit = math.degrees(problem.constraints.dead_point_angle)
     angle = math.degrees(math.asin(min(1.0, float(sines.min()))))
-    requirements.append(
-        Requirement(
-            "dead_points",
-            f"the branches close, stay crossed and transmit at >= {limit:g} deg at every grid flexion",
-            f"smallest transmission angle {angle:.2f} deg (margin {angle - limit:+.2f} deg), "
-            f"{'closed and crossed' if closes else 'NOT closed/crossed'} everywhere",
-            angle - limit,
-            closes and angle >= limit,
-        )
+    return Requirement(
+        "dead_points",
+        f"the branches close, stay crossed and transmit at >= {limit:g} deg at every grid flexion",
+        f"smallest transmission angle {angle:.2f} deg (margin {angle - limit:+.2f} deg), "
+        f"{'closed and crossed' if closes else 'NOT closed/crossed'} everywhere",
+        angle - limit,
+        closes and angle >= limit,
     )
-    branch_mass = evaluate(design, problem).M
-    if spec.mass_budget is not None:
-        mass = grid.multibody_mass if grid.multibody_mass is not None else 2 * branch_mass
-        what = "actuator URDF (Pinocchio)" if grid.multibody_mass is not None else "two branches (analytic)"
-        requirements.append(
-            Requirement(
-                "mass",
-                f"<= {spec.mass_budget:g} g",
-                f"{mass:.4g} g ({what}; one branch {branch_mass:.4g} g)",
-                mass,
-                mass <= spec.mass_budget,
-            )
-        )
-    if grid.multibody_torque is not None:
-        torque_gap, stiffness_gap = grid.agreement()
-        requirements.append(
-            Requirement(
-                "multibody_agreement",
-                "Pinocchio statics of the actuator URDF = analytic model to 1e-6 relative",
-                f"torque {torque_gap:.1e}, stiffness {stiffness_gap:.1e} relative",
-                max(torque_gap, stiffness_gap),
-                max(torque_gap, stiffness_gap) <= 1e-6,
-            )
-        )
-    return ActuatorCheck(spec=spec, design=design, map=grid, requirements=tuple(requirements), branch_mass=branch_mass)
+
+
+def _mass_requirement(spec: ActuatorSpec, grid: ActuatorMap, branch_mass: float) -> Requirement:
+    """The actuator's mass (Pinocchio's of the URDF where computed, else two analytic branches) within budget, g."""
+    mass = grid.multibody_mass if grid.multibody_mass is not None else 2 * branch_mass
+    what = "actuator URDF (Pinocchio)" if grid.multibody_mass is not None else "two branches (analytic)"
+    return Requirement(
+        "mass",
+        f"<= {spec.mass_budget:g} g",
+        f"{mass:.4g} g ({what}; one branch {branch_mass:.4g} g)",
+        mass,
+        mass <= spec.mass_budget,
+    )
+
+
+def _agreement_requirement(grid: ActuatorMap) -> Requirement:
+    """Pinocchio statics of the actuator URDF equal the analytic model to 1e-6 relative."""
+    torque_gap, stiffness_gap = grid.agreement()
+    return Requirement(
+        "multibody_agreement",
+        "Pinocchio statics of the actuator URDF = analytic model to 1e-6 relative",
+        f"torque {torque_gap:.1e}, stiffness {stiffness_gap:.1e} relative",
+        max(torque_gap, stiffness_gap),
+        max(torque_gap, stiffness_gap) <= 1e-6,
+    )
