@@ -1,0 +1,69 @@
+"""The flexion workspace a target is fitted over: its samples and their limits (rad)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..._checks import check_integer
+from ...errors import ConfigError
+
+__all__ = ["MAX_WORKSPACE_SAMPLES", "Workspace"]
+
+
+#: Most workspace samples: the compiled model inlines every sample, and on a 2-core machine 1000 samples gave
+#: 5.4 MB of C that took ~5 min and 2.6 GB to compile (500: 2.4 MB, 80 s; 5000 did not compile in 300 s).
+MAX_WORKSPACE_SAMPLES = 1000
+_SAMPLES_REASON = (
+    "the compiled model inlines every sample: 1000 already take ~5 min and 2.6 GB of memory to compile, "
+    "more do not compile in reasonable time"
+)
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """Flexion samples over which torque, inertia and feasibility are evaluated.
+
+    Attributes:
+        start: First flexion sample, rad.
+        stop: Last flexion sample, rad (inclusive).
+        samples: Number of evenly spaced samples N, in [2, :data:`MAX_WORKSPACE_SAMPLES`].
+    """
+
+    start: float = 0.0
+    stop: float = 1.0
+    samples: int = 200
+
+    def __post_init__(self):
+        for key in ("start", "stop"):
+            value = getattr(self, key)
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float, np.floating, np.integer))
+                or not math.isfinite(value)
+            ):
+                raise ConfigError(
+                    f"workspace.{key} must be a finite number of rad, got {value!r}",
+                    key=f"workspace.{key}",
+                    value=value,
+                )
+        check_integer(self.samples, "workspace.samples", 2, MAX_WORKSPACE_SAMPLES, why=_SAMPLES_REASON)
+        if not self.stop > self.start:
+            raise ConfigError(
+                f"workspace.stop ({self.stop}) must be greater than workspace.start ({self.start})",
+                key="workspace.stop",
+                value=self.stop,
+            )
+        if abs(self.start) > math.pi or abs(self.stop) > math.pi:
+            raise ConfigError(
+                "workspace flexion limits must lie in [-pi, pi] rad", key="workspace", value=(self.start, self.stop)
+            )
+        object.__setattr__(self, "start", float(self.start))
+        object.__setattr__(self, "stop", float(self.stop))
+        object.__setattr__(self, "samples", int(self.samples))
+
+    def flexions(self) -> np.ndarray:
+        """The flexion samples dtheta_j, rad, shape (N,)."""
+        return np.linspace(self.start, self.stop, self.samples)
