@@ -123,6 +123,8 @@ class CompiledClosure:
     Attributes:
         closure: The reference closure (also the fallback).
         available: False where nothing compiles or a joint has no symbolic form: every solve is the reference's.
+
+    An instance holds its call buffers: use one per thread.
     """
 
     def __init__(self, closure: LoopClosure):
