@@ -1,5 +1,8 @@
 """ArrayGA's generation as it was before the lean operators (pymoo's SBX/PM functions, numpy.unique, an eager
-pymoo optimum, pymoo's evaluate wrapper): bench_optimize.py times it beside today's loop in the same run."""
+pymoo optimum, pymoo's evaluate wrapper): bench_optimize.py times it beside today's loop in the same run.
+
+The operators are the package's pymoo reference (``cfb_pin.optim.ga.operators`` with ``pymoo=True``); what
+is kept here is the bookkeeping of the loop before it was made lean."""
 
 from __future__ import annotations
 
@@ -7,10 +10,9 @@ import math
 
 import numpy as np
 from pymoo.core.population import Population
-from pymoo.operators.crossover.sbx import cross_sbx
-from pymoo.operators.mutation.pm import mut_pm
 
 from cfb_pin.optim.ga import ArrayGA
+from cfb_pin.optim.ga.operators import offspring, survivors
 
 __all__ = ["ArrayGABefore"]
 
@@ -37,26 +39,13 @@ class ArrayGABefore(ArrayGA):
         return out["F"][:, 0], out["G"]
 
     def _offspring(self) -> np.ndarray:
-        s, rng = self.settings, self.random_state
-        n, n_var = self.X.shape
-        lower, upper = self.problem.xl, self.problem.xu
-        matings = (s.population + 1) // 2
-        parents = np.minimum(rng.integers(0, n, (2, matings)), rng.integers(0, n, (2, matings)))
-        pairs = self.X[parents]
-        ones = np.ones((matings, 1))
-        children = cross_sbx(pairs, lower, upper, s.crossover_eta * ones, 0.5 * ones, 0.5 * ones, random_state=rng)
-        copied = rng.random(matings) >= s.crossover_probability
-        children[:, copied] = pairs[:, copied]
-        children = children.reshape(-1, n_var)[: s.population]
-        free = int(np.count_nonzero(upper > lower))
-        prob = s.mutation_probability if s.mutation_probability is not None else min(0.5, 1.0 / max(free, 1))
-        eta, p = np.full(len(children), s.mutation_eta), np.full(len(children), prob)
-        return mut_pm(children, lower, upper, eta, p, False, random_state=rng)
+        s, lower, upper = self.settings, self.problem.xl, self.problem.xu
+        return offspring(
+            self.X, lower, upper, self.random_state, population=s.population, crossover_eta=s.crossover_eta,
+            crossover_probability=s.crossover_probability, mutation_eta=s.mutation_eta,
+            mutation_probability=self._mutation_probability(), pymoo=True,
+        )  # fmt: skip
 
     def _survive(self, X, F, G) -> None:
-        _, first = np.unique(X, axis=0, return_index=True)
-        unique = np.zeros(len(X), dtype=bool)
-        unique[first] = True
-        CV = np.maximum(G, 0.0).sum(axis=1)
-        order = np.lexsort((F, CV, ~unique))[: self.settings.population]
+        order, CV = survivors(X, F, G, self.settings.population, pymoo=True)
         self.X, self.F, self.G, self.CV = X[order], F[order], G[order], CV[order]

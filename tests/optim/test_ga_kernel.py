@@ -6,7 +6,7 @@ import pytest
 from cfb_pin.model import _codegen
 from cfb_pin.optim.ga import GASettings, kernel, run_ga
 from cfb_pin.optim.ga.algorithm import ArrayGA
-from cfb_pin.optim.ga.operators import first_occurrences, polynomial_mutation, sbx
+from cfb_pin.optim.ga.operators import first_occurrences, offspring
 from cfb_pin.optim.ga.problem import total_violation
 
 try:  # numpy's power is SVML's on AVX-512 machines: the kernel's libm pow may then differ in the last bit
@@ -38,15 +38,10 @@ def population(seed, n=260):
 
 def numpy_offspring(X, rng, population, eta_c, crossover_probability, eta_m, prob):
     """ArrayGA's generation with the numpy operators (its code path when no kernel is loaded)."""
-    n, n_var = X.shape
-    matings = (population + 1) // 2
-    parents = np.minimum(rng.integers(0, n, (2, matings)), rng.integers(0, n, (2, matings)))
-    pairs = X[parents]
-    children = sbx(pairs, LOWER, UPPER, eta_c, rng)
-    copied = rng.random(matings) >= crossover_probability
-    children[:, copied] = pairs[:, copied]
-    children = children.reshape(-1, n_var)[:population]
-    return polynomial_mutation(children, LOWER, UPPER, eta_m, prob, rng)
+    return offspring(
+        X, LOWER, UPPER, rng, population=population, crossover_eta=eta_c,
+        crossover_probability=crossover_probability, mutation_eta=eta_m, mutation_probability=prob,
+    )  # fmt: skip
 
 
 def assert_equal(actual, expected):

@@ -5,6 +5,7 @@ import pytest
 from pymoo.operators.crossover.sbx import cross_sbx
 from pymoo.operators.mutation.pm import mut_pm
 
+from cfb_pin.errors import ConfigError
 from cfb_pin.optim import ga as ga_module
 from cfb_pin.optim.ga import GASettings, operators, run_ga
 from cfb_pin.optim.ga import run as ga_run
@@ -61,36 +62,21 @@ def test_hash_collisions_fall_back_to_numpy(monkeypatch):
 
 
 class PymooOperatorsGA(ga_module.ArrayGA):
-    """ArrayGA as it was before the lean operators: pymoo's functions and numpy.unique."""
+    """ArrayGA with pymoo's own SBX and mutation functions and numpy.unique (the reference)."""
 
-    def _offspring(self):
-        s, rng = self.settings, self.random_state
-        n, n_var = self.X.shape
-        lower, upper = self.problem.xl, self.problem.xu
-        matings = (s.population + 1) // 2
-        parents = np.minimum(rng.integers(0, n, (2, matings)), rng.integers(0, n, (2, matings)))
-        pairs = self.X[parents]
-        ones = np.ones((matings, 1))
-        children = cross_sbx(pairs, lower, upper, s.crossover_eta * ones, 0.5 * ones, 0.5 * ones, random_state=rng)
-        copied = rng.random(matings) >= s.crossover_probability
-        children[:, copied] = pairs[:, copied]
-        children = children.reshape(-1, n_var)[: s.population]
-        free = int(np.count_nonzero(upper > lower))
-        prob = s.mutation_probability if s.mutation_probability is not None else min(0.5, 1.0 / max(free, 1))
-        eta, p = np.full(len(children), s.mutation_eta), np.full(len(children), prob)
-        return mut_pm(children, lower, upper, eta, p, False, random_state=rng)
-
-    def _survive(self, X, F, G):
-        _, first = np.unique(X, axis=0, return_index=True)
-        unique = np.zeros(len(X), dtype=bool)
-        unique[first] = True
-        CV = ga_module.total_violation(G)
-        order = np.lexsort((F, CV, ~unique))[: self.settings.population]
-        self.X, self.F, self.G, self.CV = X[order], F[order], G[order], CV[order]
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, operators="pymoo", **kwargs)
 
 
-def test_the_search_is_unchanged_for_a_seed(small_problem, small_evaluator, monkeypatch):
+def test_unknown_operators_are_refused():
+    with pytest.raises(ConfigError, match="operators must be one of compiled, numpy, pymoo"):
+        ga_module.ArrayGA(operators="fortran")
+
+
+@pytest.mark.parametrize("operators", ["compiled", "numpy"])
+def test_the_search_is_unchanged_for_a_seed(small_problem, small_evaluator, monkeypatch, operators):
     settings = GASettings(population=60, generations=80, stall_generations=80)
+    monkeypatch.setenv("CFB_PIN_GA_KERNEL", "on" if operators == "compiled" else "off")
     lean = run_ga(small_problem, settings=settings, seed=3, evaluator=small_evaluator)
     monkeypatch.setattr(ga_run, "ArrayGA", PymooOperatorsGA)
     before = run_ga(small_problem, settings=settings, seed=3, evaluator=small_evaluator)

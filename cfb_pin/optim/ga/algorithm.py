@@ -11,13 +11,17 @@ from pymoo.core.algorithm import Algorithm
 from pymoo.core.population import Population
 
 from ..._checks import check_integer
+from ...errors import ConfigError
 from ..checkpoint import load_checkpoint, save_checkpoint
 from ..settings import GASettings
 from .kernel import load_kernel
-from .operators import first_occurrences, polynomial_mutation, sbx
-from .problem import DesignProblem, total_violation
+from .operators import offspring, survivors
+from .problem import DesignProblem
 
-__all__ = ["ArrayGA"]
+__all__ = ["ArrayGA", "OPERATORS"]
+
+#: The ways ArrayGA computes a generation (the same search for a seed): see :class:`ArrayGA`.
+OPERATORS = ("compiled", "numpy", "pymoo")
 
 
 class ArrayGA(Algorithm):
@@ -32,8 +36,10 @@ class ArrayGA(Algorithm):
         checkpoint: Optional file the state is saved to every ``checkpoint_every`` generations.
         checkpoint_every: Generations between checkpoints.
         fingerprint: Identifies the run; only a checkpoint with the same fingerprint is resumed.
-        compiled: Run the generation through the compiled kernel (:mod:`cfb_pin.optim.ga.kernel`: the same
-            numbers, less time) when it is available; False: the numpy operators.
+        operators: How a generation is computed, all giving the same children for a seed: ``"compiled"``
+            (the kernel of :mod:`cfb_pin.optim.ga.kernel`, the lean numpy operators where no compiler
+            works), ``"numpy"`` (:mod:`cfb_pin.optim.ga.operators`) or ``"pymoo"`` (pymoo's own SBX and
+            mutation functions and numpy.unique: the reference).
         **kwargs: Passed to pymoo's ``Algorithm`` (``callback``, ...).
     """
 
@@ -44,11 +50,19 @@ class ArrayGA(Algorithm):
         checkpoint=None,
         checkpoint_every: int = 100,
         fingerprint: str = "",
-        compiled: bool = True,
+        operators: str = "compiled",
         **kwargs,
     ):
         super().__init__(**kwargs)
-        self.kernel = load_kernel() if compiled else None
+        if operators not in OPERATORS:
+            raise ConfigError(
+                f"ArrayGA operators must be one of {', '.join(OPERATORS)}, got {operators!r}",
+                key="operators",
+                value=operators,
+                allowed=", ".join(OPERATORS),
+            )
+        self.operators = operators
+        self.kernel = load_kernel() if operators == "compiled" else None
         self._generation = None
         self.settings = GASettings() if settings is None else settings
         self.checkpoint = None if checkpoint is None else Path(checkpoint)
@@ -197,35 +211,25 @@ class ArrayGA(Algorithm):
         return s.mutation_probability if s.mutation_probability is not None else min(0.5, 1.0 / max(free, 1))
 
     def _offspring(self) -> np.ndarray:
-        s, rng = self.settings, self.random_state
-        if self.kernel is not None:
-            if self._generation is None:
-                self._generation = self.kernel.generation(
-                    self.problem.xl, self.problem.xu, population=s.population, crossover_eta=s.crossover_eta,
-                    crossover_probability=s.crossover_probability, mutation_eta=s.mutation_eta,
-                    mutation_probability=self._mutation_probability(),
-                )  # fmt: skip
-            return self._generation.offspring(self.X, rng)
-        n, n_var = self.X.shape
-        lower, upper = self.problem.xl, self.problem.xu
-        matings = (s.population + 1) // 2
-        # The population is sorted best first (feasibility first, then J), so a binary tournament
-        # is the smaller of two random ranks.
-        parents = np.minimum(rng.integers(0, n, (2, matings)), rng.integers(0, n, (2, matings)))
-        pairs = self.X[parents]  # (2, matings, n_var)
-        children = sbx(pairs, lower, upper, s.crossover_eta, rng)
-        copied = rng.random(matings) >= s.crossover_probability
-        children[:, copied] = pairs[:, copied]
-        children = children.reshape(-1, n_var)[: s.population]
-        return polynomial_mutation(children, lower, upper, s.mutation_eta, self._mutation_probability(), rng)
+        s = self.settings
+        settings = {
+            "population": s.population,
+            "crossover_eta": s.crossover_eta,
+            "crossover_probability": s.crossover_probability,
+            "mutation_eta": s.mutation_eta,
+            "mutation_probability": self._mutation_probability(),
+        }
+        if self.kernel is None:
+            lower, upper = self.problem.xl, self.problem.xu
+            return offspring(self.X, lower, upper, self.random_state, **settings, pymoo=self.operators == "pymoo")
+        if self._generation is None:
+            self._generation = self.kernel.generation(self.problem.xl, self.problem.xu, **settings)
+        return self._generation.offspring(self.X, self.random_state)
 
     def _survive(self, X, F, G) -> None:
+        # Rank: unique designs first, then feasibility first (CV), then J; stable for reproducibility.
         if self.kernel is not None:
             order, CV = self.kernel.survivors(X, F, G, self.settings.population)
-            self.X, self.F, self.G, self.CV = X[order], F[order], G[order], CV[order]
-            return
-        unique = first_occurrences(X)
-        CV = total_violation(G)
-        # Rank: unique designs first, then feasibility first (CV), then J; stable for reproducibility.
-        order = np.lexsort((F, CV, ~unique))[: self.settings.population]
+        else:
+            order, CV = survivors(X, F, G, self.settings.population, pymoo=self.operators == "pymoo")
         self.X, self.F, self.G, self.CV = X[order], F[order], G[order], CV[order]

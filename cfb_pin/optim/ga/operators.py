@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["sbx", "polynomial_mutation", "first_occurrences"]
+from .problem import total_violation
+
+__all__ = ["sbx", "polynomial_mutation", "first_occurrences", "offspring", "survivors"]
 
 
 def _betaq(beta, rand, eta):
@@ -121,3 +123,50 @@ def first_occurrences(X) -> np.ndarray:
     unique = np.zeros(n, dtype=bool)
     unique[order[starts]] = True
     return unique
+
+
+def offspring(X, lower, upper, rng, *, population, crossover_eta, crossover_probability, mutation_eta,
+              mutation_probability, pymoo: bool = False) -> np.ndarray:  # fmt: skip
+    """Children (population, n_var) of the ranked population ``X`` (n, n_var), best first, within [lower, upper].
+
+    Binary tournaments (the smaller of two random ranks), SBX of each mating with ``crossover_probability``
+    (else its children are its parents), polynomial mutation of each variable with ``mutation_probability``.
+    With ``pymoo`` the crossover and mutation are pymoo's own ``cross_sbx``/``mut_pm`` (the reference the
+    lean functions and the compiled kernel are tested against); otherwise :func:`sbx` and
+    :func:`polynomial_mutation`, which draw the same numbers and give the same children.
+    """
+    n, n_var = X.shape
+    matings = (population + 1) // 2
+    parents = np.minimum(rng.integers(0, n, (2, matings)), rng.integers(0, n, (2, matings)))
+    pairs = X[parents]  # (2, matings, n_var)
+    if pymoo:
+        from pymoo.operators.crossover.sbx import cross_sbx
+
+        ones = np.ones((matings, 1))
+        children = cross_sbx(pairs, lower, upper, crossover_eta * ones, 0.5 * ones, 0.5 * ones, random_state=rng)
+    else:
+        children = sbx(pairs, lower, upper, crossover_eta, rng)
+    copied = rng.random(matings) >= crossover_probability
+    children[:, copied] = pairs[:, copied]
+    children = children.reshape(-1, n_var)[:population]
+    if pymoo:
+        from pymoo.operators.mutation.pm import mut_pm
+
+        eta, prob = np.full(len(children), mutation_eta), np.full(len(children), mutation_probability)
+        return mut_pm(children, lower, upper, eta, prob, False, random_state=rng)
+    return polynomial_mutation(children, lower, upper, mutation_eta, mutation_probability, rng)
+
+
+def survivors(X, F, G, keep: int, *, pymoo: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """(order, CV): the first ``keep`` rows ranked unique first, then by violation CV, then by J (stable).
+
+    With ``pymoo`` duplicates are found by ``numpy.unique`` (the reference), else by :func:`first_occurrences`.
+    """
+    if pymoo:
+        _, first = np.unique(X, axis=0, return_index=True)
+        unique = np.zeros(len(X), dtype=bool)
+        unique[first] = True
+    else:
+        unique = first_occurrences(X)
+    CV = total_violation(G)
+    return np.lexsort((F, CV, ~unique))[:keep], CV
