@@ -23,21 +23,18 @@ and compile into their own cache.
 from __future__ import annotations
 
 import contextlib
-import multiprocessing
 import os
 import re
-import signal
 import sys
 import traceback
 import uuid
 import warnings
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from ._executor_pool import pool_outcomes
 from ._version import __version__
 from .errors import ConfigError, OptionalDependencyError
 
@@ -175,105 +172,6 @@ def _call(payload):
         return index, TaskFailure(index, f"{type(exc).__name__}: {exc}", traceback.format_exc(), label)
 
 
-_SLOT: tuple = ()  # in a pool process: (the pool's shared array, this process's slot)
-
-
-def _pool_init(state, next_slot) -> None:
-    """Pool process start: ignore Ctrl-C (the client handles it and ends the pool); take a slot of ``state``
-    (per slot: the index of the task it runs, then the process id) and write its process id there."""
-    global _SLOT
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    with next_slot.get_lock():
-        workers = len(state) // 2
-        _SLOT = (state, next_slot.value % workers)
-        next_slot.value += 1
-    state[workers + _SLOT[1]] = os.getpid()
-
-
-def _pool_call(payload):
-    """:func:`_call`, with the task's index in this process's slot while it runs (who was running if it dies)."""
-    state, slot = _SLOT
-    state[slot] = payload[0]
-    try:
-        return _call(payload)
-    finally:
-        state[slot] = -1
-
-
-def _end_pool(pool) -> None:
-    """Stop a pool's processes now (Ctrl-C: their tasks may run for minutes) and release it."""
-    terminate = getattr(pool, "terminate_workers", None)  # Python >= 3.14
-    if terminate is not None:
-        terminate()
-    else:
-        for process in list((getattr(pool, "_processes", None) or {}).values()):
-            process.terminate()
-    pool.shutdown(wait=True, cancel_futures=True)
-
-
-def _blamed(state, processes: list, pending: dict) -> set:
-    """Unfinished tasks that were running in a process that died by itself (not one the broken pool ended after
-    it); else every task that was running; else (it died between tasks) every unfinished task."""
-    workers = len(state) // 2
-    died = {p.pid for p in processes if p.exitcode not in (None, 0, -signal.SIGTERM)}
-    running = {slot: state[slot] for slot in range(workers) if state[slot] in pending}
-    return {i for slot, i in running.items() if state[workers + slot] in died} or set(running.values()) or set(pending)
-
-
-def _pool_outcomes(payloads: list, workers: int, retries: int, label: str | None) -> Iterator:
-    """(index, result) pairs in completion order from a local process pool; a pool broken by a dead process is
-    replaced by a fresh one that runs the unfinished tasks.
-
-    Each task that was running in the process that died counts a death (see :func:`_blamed`); a task whose
-    process died more than ``retries`` times becomes a :class:`TaskFailure`. Yields None first, once the pool
-    has forked (before the caller starts a progress bar's thread).
-    """
-    context = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-    pending, deaths, first = {payload[0]: payload for payload in payloads}, dict.fromkeys(range(len(payloads)), 0), True
-    while pending:
-        state = context.Array("q", [-1] * (2 * workers), lock=False)
-        pool = ProcessPoolExecutor(
-            min(workers, len(pending)), mp_context=context, initializer=_pool_init, initargs=(state, context.Value("i"))
-        )
-        try:
-            futures = {pool.submit(_pool_call, payload): index for index, payload in pending.items()}
-            if first:
-                first = False
-                yield None
-            for future in as_completed(futures):
-                if isinstance(future.exception(), BrokenProcessPool):
-                    break
-                del pending[futures[future]]
-                yield _pool_outcome(future, futures[future], label)
-        except BaseException:
-            _end_pool(pool)
-            raise
-        processes = list((getattr(pool, "_processes", None) or {}).values())
-        pool.shutdown(wait=True)
-        for future, index in futures.items():  # finished before the pool broke, not yet handed out
-            if index in pending and not isinstance(future.exception(), BrokenProcessPool):
-                del pending[index]
-                yield _pool_outcome(future, index, label)
-        for index in _blamed(state, processes, pending) if pending else ():
-            deaths[index] += 1
-            if deaths[index] > retries:
-                del pending[index]
-                error = f"the pool process running it died {deaths[index]} times (executor.retries = {retries})"
-                yield index, TaskFailure(index, f"BrokenProcessPool: {error}", "", label)
-        if pending:
-            print(
-                f"a pool process died: {len(pending)} unfinished {label or 'task'}s go to a fresh pool", file=sys.stderr
-            )
-
-
-def _pool_outcome(future, index: int, label: str | None) -> tuple:
-    """(index, result) of a finished pool future; an error outside the task's code (e.g. pickling) as a failure."""
-    exc = future.exception()
-    if exc is None:
-        return future.result()
-    return index, TaskFailure(index, f"{type(exc).__name__}: {exc}", "", label)
-
-
 @contextlib.contextmanager
 def _pool_run(payloads: list, settings: ExecutorSettings, label: str | None) -> Iterator:
     """(index, result) pairs in completion order from the local pool (or this process for one worker)."""
@@ -281,7 +179,11 @@ def _pool_run(payloads: list, settings: ExecutorSettings, label: str | None) -> 
     if workers == 1:
         yield map(_call, payloads)
         return
-    outcomes = _pool_outcomes(payloads, workers, settings.retries, label)
+
+    def failed(index: int, error: str) -> tuple:
+        return index, TaskFailure(index, error, "", label)
+
+    outcomes = pool_outcomes(_call, payloads, workers, settings.retries, failed, label)
     next(outcomes)  # the pool forks now
     with contextlib.closing(outcomes):
         yield outcomes

@@ -61,26 +61,50 @@ def _print_summary(result, summary: dict, seconds: float) -> None:
     )
 
 
-def run_pareto_command(config, target, resume: bool, compare_scan: Path | None, quick: bool, progress: bool) -> int:
-    """Run ``--pareto`` into an :class:`~cfb_pin.io.folder.OutputFolder` (the stage files as they finish, the
-    front's files staged and committed together); returns the exit status (0: a front was written)."""
-    out = target.path
-    from ..io.pareto_file import load_scan_designs, write_pareto
-    from ..model.design import TABLE_II
-    from ..optim.pareto import ParetoSettings, run_pareto
-    from ..optim.pareto_quality import summarize_front
-
-    settings = ParetoSettings.quick() if quick else config.pareto
-    problem = config.problem
-    folder = _scan_folder(out, compare_scan)
-    scan = load_scan_designs(folder) if folder is not None else None
+def _print_header(config, settings, folder: Path | None) -> None:
     print(
         f"cfb_pin.optimize --pareto: objectives {', '.join(settings.objectives)}; NSGA-II {settings.population} x "
         f"{settings.generations} generations, seed {config.seed}; {settings.epsilon_points} epsilon points per "
         f"front ({', '.join('E_T-' + f for f in settings.fronts)}), {settings.sweeps} warm-start sweep(s); target "
-        f"{problem.target.describe()}; IPOPT tasks on a {config.executor.describe()}"
+        f"{config.problem.target.describe()}; IPOPT tasks on a {config.executor.describe()}"
         + (f"; comparing with the scan in {folder}" if folder is not None else "")
     )
+
+
+def _references(scan: dict | None) -> list:
+    """Designs located against the front: Table II and, with a scan, its compromise."""
+    from ..model.design import TABLE_II
+
+    references = [{"name": "Table II", "design": TABLE_II.to_dict()}]
+    if scan is not None and scan["compromise"]:
+        chosen = next(d for d in scan["designs"] if d["name"] == scan["compromise"])
+        references.append({"name": f"scan compromise {chosen['name']}", "design": chosen["design"]})
+    return references
+
+
+def _compare_record(scan: dict, folder: Path, problem) -> dict:
+    """pareto.json's ``compare_scan``: the scan's folder, its designs, whether it ran on this problem."""
+    stored = dict(scan["problem"] or {})
+    stored.pop("weights", None)
+    mine = problem.to_dict()
+    mine.pop("weights")
+    if stored != mine:
+        print(f"note: the scan in {folder} was run on another problem; its designs are re-evaluated on this one")
+    return {"folder": str(folder), "designs": len(scan["designs"]), "same_problem": stored == mine}
+
+
+def run_pareto_command(config, target, resume: bool, compare_scan: Path | None, quick: bool, progress: bool) -> int:
+    """Run ``--pareto`` into an :class:`~cfb_pin.io.folder.OutputFolder` (the stage files as they finish, the
+    front's files staged and committed together); returns the exit status (0: a front was written)."""
+    from ..io.pareto_file import load_scan_designs, write_pareto
+    from ..optim.pareto import ParetoSettings, run_pareto
+    from ..optim.pareto_quality import summarize_front
+
+    out, problem = target.path, config.problem
+    settings = ParetoSettings.quick() if quick else config.pareto
+    folder = _scan_folder(out, compare_scan)
+    scan = load_scan_designs(folder) if folder is not None else None
+    _print_header(config, settings, folder)
     start = time.perf_counter()
     result = run_pareto(
         problem,
@@ -92,37 +116,21 @@ def run_pareto_command(config, target, resume: bool, compare_scan: Path | None, 
         progress=progress,
         executor=config.executor,
     )
-    references = [{"name": "Table II", "design": TABLE_II.to_dict()}]
-    if scan is not None and scan["compromise"]:
-        chosen = next(d for d in scan["designs"] if d["name"] == scan["compromise"])
-        references.append({"name": f"scan compromise {chosen['name']}", "design": chosen["design"]})
     summary = summarize_front(
         result.points,
         problem,
         settings.objectives,
-        references=references,
+        references=_references(scan),
         scan=None if scan is None else scan["designs"],
         selection=config.selection,
         hv_reference=settings.hv_reference,
     )
     extra = {"timing": {"total_seconds": time.perf_counter() - start, "nsga_seconds": result.nsga.seconds}}
     if scan is not None:
-        stored = dict(scan["problem"] or {})
-        stored.pop("weights", None)
-        mine = problem.to_dict()
-        mine.pop("weights")
-        extra["compare_scan"] = {"folder": str(folder), "designs": len(scan["designs"]), "same_problem": stored == mine}
-        if stored != mine:
-            print(f"note: the scan in {folder} was run on another problem; its designs are re-evaluated on this one")
-    settings_record = {
-        "pareto": settings.to_dict(),
-        "polish": config.polish.to_dict(),
-        "seed": config.seed,
-        "selection": config.selection.to_dict(),
-    }
-    paths = target.publish(
-        lambda stage: write_pareto(stage, result, problem, summary, settings=settings_record, extra=extra)
-    )
+        extra["compare_scan"] = _compare_record(scan, folder, problem)
+    record = {"pareto": settings.to_dict(), "polish": config.polish.to_dict(), "seed": config.seed}
+    record["selection"] = config.selection.to_dict()
+    paths = target.publish(lambda stage: write_pareto(stage, result, problem, summary, settings=record, extra=extra))
     _print_summary(result, summary, time.perf_counter() - start)
     print(f"wrote {len(paths)} files to {out}/ (pareto.json, front.csv/.md, pareto_*.png/.pdf)")
     if result.failures:

@@ -37,6 +37,20 @@ def build_parser() -> argparse.ArgumentParser:
         "paper's weights (0.9, 0, 0.1). Writes results.json, table.md/.csv/.tex (Table II layout), "
         "torque.png and urdf/ into --out.",
     )
+    _add_kinds(parser)
+    _add_target_options(parser)
+    _add_problem_options(parser)
+    _add_run_options(parser)
+    add_executor_options(parser)
+
+    from .robust import add_arguments
+
+    add_arguments(parser)
+    return parser
+
+
+def _add_kinds(parser: argparse.ArgumentParser) -> None:
+    """The kind of run: a single run at --weights (default), --scan or --pareto (--robust: see cli/robust.py)."""
     parser.add_argument(
         "--scan",
         action="store_true",
@@ -65,6 +79,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="objective weights (dimensionless, >= 0, summing to 1) for a single run "
         "[default: 0.9,0,0.1 or the config's]",
     )
+
+
+def _add_target_options(parser: argparse.ArgumentParser) -> None:
+    """The target: a torque polynomial or file, a stiffness profile or file, or a stiffness range."""
     target = parser.add_mutually_exclusive_group()
     target.add_argument(
         "--target",
@@ -100,6 +118,10 @@ def build_parser() -> argparse.ArgumentParser:
         "preloads e_min and e_max in rad (a2 = (K_max - K_min) / (4 (e_max - e_min)), "
         "a1 = K_max / 2 - 2 a2 e_max)",
     )
+
+
+def _add_problem_options(parser: argparse.ArgumentParser) -> None:
+    """The workspace and the fit of the target, or an actuator-level spec that sets both."""
     parser.add_argument(
         "--extrapolate",
         action="store_true",
@@ -133,12 +155,16 @@ def build_parser() -> argparse.ArgumentParser:
         "Pinocchio statics of its URDF over a (preload, deflection) grid, printing and storing "
         "(actuator_check.json) a pass/fail line per requirement; exit status 1 if one fails",
     )
+
+
+def _add_run_options(parser: argparse.ArgumentParser) -> None:
+    """The configuration file, the seed, the results folder and the protocol's size."""
     parser.add_argument(
         "--config",
         metavar="FILE.toml",
         type=Path,
         help="a whole problem and run configuration (bounds, target, workspace, material, weights, "
-        "GA, IPOPT, scan, selection, seed); see examples/paper.toml. Command-line options "
+        "GA, IPOPT, scan, selection, pareto, seed, executor); see examples/paper.toml. Command-line options "
         "override it",
     )
     parser.add_argument(
@@ -153,7 +179,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=Path,
         metavar="DIR",
         help=f"results folder [default: {DEFAULT_OUT['single']}; with --scan {DEFAULT_OUT['scan']}; with --pareto "
-        f"{DEFAULT_OUT['pareto']}]",
+        f"{DEFAULT_OUT['pareto']}; with --robust {DEFAULT_OUT['robust']}]",
     )
     parser.add_argument(
         "--quick",
@@ -169,12 +195,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--no-polish", action="store_true", help="skip IPOPT (GA only)")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
-    add_executor_options(parser)
-
-    from .robust import add_arguments
-
-    add_arguments(parser)
-    return parser
 
 
 def _configure(args):
