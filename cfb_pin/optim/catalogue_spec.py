@@ -57,7 +57,8 @@ class CatalogueRow:
     Attributes:
         id: The row's name (its folder under ``rows/``).
         options: Its target, workspace and fit as keyword arguments of
-            :func:`~cfb_pin.optim.config.apply_problem_options` (``(name, value)`` pairs; files as absolute paths).
+            :func:`~cfb_pin.optim.problem_options.apply_problem_options` (``(name, value)`` pairs; files as
+            absolute paths).
         weights: Its objective weights (None: the configuration's).
         bounds: Bounds overrides ``((parameter, lower or None, upper or None), ...)`` in the parameter's unit.
         seed: Its base seed (None: the configuration's).
@@ -77,7 +78,7 @@ class CatalogueRow:
         Raises:
             ConfigError: The target, its file or the bounds do not make a problem (names the row and the column).
         """
-        from .config import apply_problem_options
+        from .problem_options import apply_problem_options
 
         lower, upper = base.bounds.as_arrays()
         pairs = {}

@@ -8,37 +8,43 @@ anything is optimized. Missing keys keep their defaults (the paper's problem and
 
 from __future__ import annotations
 
-import math
 import os
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from .._checks import check_table
+from .._checks import check_number, check_table
 from .._toml import read_toml
 from ..errors import ConfigError, DataFileError, DesignError
 from ..executor import ExecutorSettings
 from ..model.design import PARAMETER_NAMES, Bounds
 from ..model.mass_properties import Material
-from ..model.problem import Constraints, Fit, Penalty, Problem, Scales, Weights
+from ..model.problem import Constraints, Fit, Penalty, Problem, Scales
 from ..model.target import (
     TARGET_KEYS,
     PolynomialTarget,
-    SampledTarget,
-    StiffnessTarget,
     Target,
     Workspace,
     target_from_table,
 )
-from .pareto import ParetoSettings
-from .settings import GASettings, PolishSettings, ScanSettings, SelectionSettings
+from .problem_options import (
+    WEIGHT_KEYS,
+    apply_problem_options,
+    parse_number_list,
+    parse_numbers,
+    parse_weights,
+    parse_workspace,
+    workspace_for,
+)
+from .settings import GASettings, ParetoSettings, PolishSettings, ScanSettings, SelectionSettings
 
 __all__ = [
     "RunConfig",
     "TABLES",
     "load_config",
     "config_from_dict",
+    # the problem options given as text, from problem_options (their import path of before)
     "parse_weights",
     "parse_numbers",
     "parse_workspace",
@@ -49,7 +55,7 @@ __all__ = [
 
 #: Allowed keys of each table (``weights`` may also be an array [w_T, w_I, w_M]).
 TABLES: dict[str, tuple[str, ...]] = {
-    "weights": ("torque", "inertia", "mass"),
+    "weights": WEIGHT_KEYS,
     "target": TARGET_KEYS,
     "stiffness_range": ("k_min", "k_max", "preload_min", "preload_max"),
     "workspace": ("start", "stop", "samples"),
@@ -117,12 +123,6 @@ class RunConfig:
         }
 
 
-def _number(key, value):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ConfigError(f"{key} must be a finite number, got {value!r}", key=key, value=value)
-    return value
-
-
 def _table(data: Mapping, name: str) -> dict:
     return check_table(data.get(name, {}), name, TABLES[name])
 
@@ -137,44 +137,12 @@ def _build(key: str, cls, values: dict):
         raise ConfigError(f"[{key}]: {exc}", key=key, value=values) from exc
 
 
-def parse_numbers(text: str, count: int, key: str) -> tuple[float, ...]:
-    """``count`` comma-separated numbers, e.g. ``"0.9,0,0.1"``; ConfigError naming ``key`` otherwise."""
-    parts = [p.strip() for p in str(text).split(",")]
-    if len(parts) != count:
-        raise ConfigError(f"{key} takes {count} comma-separated numbers, got {text!r}", key=key, value=text)
-    try:
-        values = tuple(float(p) for p in parts)
-    except ValueError:
-        raise ConfigError(f"{key} takes {count} comma-separated numbers, got {text!r}", key=key, value=text) from None
-    for value in values:
-        _number(key, value)
-    return values
-
-
-def parse_weights(value) -> Weights:
-    """Weights from a table {torque, inertia, mass}, an array [w_T, w_I, w_M] or the text ``"w_T,w_I,w_M"``."""
-    if isinstance(value, str):
-        return Weights.from_sequence(parse_numbers(value, 3, "weights"))
-    if isinstance(value, Mapping):
-        table = _table({"weights": value}, "weights")
-        for key, item in table.items():
-            _number(f"weights.{key}", item)
-        return Weights(**table)
-    if isinstance(value, (list, tuple)):
-        for item in value:
-            _number("weights", item)
-        return Weights.from_sequence(value)
-    raise ConfigError(
-        f"weights must be a table or an array of three numbers, got {value!r}", key="weights", value=value
-    )
-
-
 def _bounds(table: dict) -> Bounds:
     for name, pair in table.items():
         if not isinstance(pair, (list, tuple)) or len(pair) != 2:
             raise ConfigError(f"bounds.{name} must be [lower, upper], got {pair!r}", key=f"bounds.{name}", value=pair)
         for item in pair:
-            _number(f"bounds.{name}", item)
+            check_number(item, f"bounds.{name}")
     try:
         return Bounds.from_mapping(table)
     except DesignError as exc:
@@ -195,123 +163,6 @@ def _target(data: Mapping, root) -> Target:
             )
         return PolynomialTarget.from_stiffness_range(**stiffness)
     return target_from_table(target, root)
-
-
-def parse_workspace(text: str, samples: int = 200) -> Workspace:
-    """A workspace from ``"START,STOP"`` or ``"START,STOP,N"`` (rad, rad, samples; N defaults to ``samples``)."""
-    parts = [p.strip() for p in str(text).split(",")]
-    if len(parts) not in (2, 3):
-        raise ConfigError(
-            f"workspace takes START,STOP[,N] (rad, rad, samples), got {text!r}", key="workspace", value=text
-        )
-    start, stop = parse_numbers(",".join(parts[:2]), 2, "workspace")
-    if len(parts) == 3:
-        try:
-            samples = int(parts[2])
-        except ValueError:
-            raise ConfigError(
-                f"workspace: the number of samples N must be an integer, got {parts[2]!r}",
-                key="workspace.samples",
-                value=parts[2],
-            ) from None
-    return Workspace(start, stop, samples)
-
-
-def parse_number_list(text: str, key: str, minimum: int = 1) -> tuple[float, ...]:
-    """At least ``minimum`` comma-separated finite numbers, e.g. ``"73.6,-35.5,4"``; ConfigError naming ``key``."""
-    parts = [p.strip() for p in str(text).split(",")]
-    try:
-        values = tuple(float(p) for p in parts)
-    except ValueError:
-        raise ConfigError(f"{key} takes comma-separated numbers, got {text!r}", key=key, value=text) from None
-    if len(values) < minimum:
-        raise ConfigError(f"{key} takes at least {minimum} comma-separated numbers, got {text!r}", key=key, value=text)
-    for value in values:
-        _number(key, value)
-    return values
-
-
-def apply_problem_options(
-    problem: Problem,
-    *,
-    target: str | None = None,
-    target_file=None,
-    stiffness_profile: str | None = None,
-    stiffness_file=None,
-    stiffness_range: str | None = None,
-    extrapolate: bool = False,
-    workspace: str | None = None,
-    fit: str | None = None,
-    torque_band: float | None = None,
-) -> Problem:
-    """``problem`` with the command-line target, workspace and fit options applied (None: keep).
-
-    Args:
-        problem: The problem from the configuration.
-        target: ``"A1,A2[,A3,...]"``: tau_ref = sum_i a_i dtheta^i, a_i in N mm/rad^i.
-        target_file: CSV of (flexion rad, torque N mm) points, joined by PCHIP.
-        stiffness_profile: ``"K0,K1,..."``: K_ref = sum_i k_i dtheta^i (N mm/rad^(i+1)), integrated from 0.
-        stiffness_file: CSV of (flexion rad, stiffness N mm/rad) points, PCHIP, integrated from 0.
-        stiffness_range: ``"K_MIN,K_MAX,E_MIN,E_MAX"`` (N mm/rad, rad): the quadratic of MODEL.md s. 5.
-        extrapolate: Let a sampled target extend beyond its points.
-        workspace: ``"START,STOP[,N]"`` (rad, rad, samples). Without it, a file target's workspace is the
-            file's flexion range at the problem's number of samples.
-        fit: ``"rmse"`` or ``"minimax"``.
-        torque_band: |tau_B - tau_ref| <= torque_band at every sample, N mm.
-
-    Raises:
-        ConfigError: More than one target option, or an invalid value (DataFileError for a bad file).
-    """
-    given = {
-        k: v
-        for k, v in dict(
-            target=target,
-            target_file=target_file,
-            stiffness_profile=stiffness_profile,
-            stiffness_file=stiffness_file,
-            stiffness_range=stiffness_range,
-        ).items()
-        if v is not None
-    }
-    if len(given) > 1:
-        raise ConfigError(
-            f"Give one target option, got {', '.join('--' + k.replace('_', '-') for k in given)}",
-            key="target",
-            value=sorted(given),
-        )
-    new_target = None
-    if target is not None:
-        new_target = PolynomialTarget(parse_number_list(target, "target"))
-    elif target_file is not None:
-        new_target = SampledTarget.from_csv(target_file, extrapolate=extrapolate)
-    elif stiffness_profile is not None:
-        new_target = StiffnessTarget(coefficients=parse_number_list(stiffness_profile, "stiffness-profile"))
-    elif stiffness_file is not None:
-        new_target = StiffnessTarget.from_csv(stiffness_file, extrapolate=extrapolate)
-    elif stiffness_range is not None:
-        new_target = PolynomialTarget.from_stiffness_range(*parse_numbers(stiffness_range, 4, "stiffness-range"))
-    elif extrapolate:
-        raise ConfigError("--extrapolate applies to --target-file or --stiffness-file", key="extrapolate")
-    target_obj = problem.target if new_target is None else new_target
-    if workspace is not None:
-        space = parse_workspace(workspace, problem.workspace.samples)
-    elif new_target is not None:
-        space = workspace_for(target_obj, problem.workspace)
-    else:
-        space = problem.workspace
-    fit_obj = problem.fit
-    if fit is not None or torque_band is not None:
-        fit_obj = Fit(
-            norm=fit_obj.norm if fit is None else fit,
-            torque_band=fit_obj.torque_band if torque_band is None else torque_band,
-        )
-    return problem.replace(target=target_obj, workspace=space, fit=fit_obj)
-
-
-def workspace_for(target: Target, workspace: Workspace) -> Workspace:
-    """A sampled target's flexion range at ``workspace.samples`` (its default workspace), else ``workspace``."""
-    span = target.flexion_range
-    return workspace if span is None else Workspace(span[0], span[1], workspace.samples)
 
 
 def config_from_dict(data: Mapping, base: RunConfig | None = None, root=None) -> RunConfig:
@@ -335,29 +186,7 @@ def config_from_dict(data: Mapping, base: RunConfig | None = None, root=None) ->
             key=unknown[0],
             value=data[unknown[0]],
         )
-    b = base.problem
-    weights = parse_weights(data["weights"]) if "weights" in data else b.weights
-    target = _target(data, root) if ("target" in data or "stiffness_range" in data) else b.target
-    workspace = _build("workspace", Workspace, {**_as(b.workspace), **_table(data, "workspace")})
-    if "workspace" not in data and ("target" in data or "stiffness_range" in data):
-        workspace = workspace_for(target, workspace)
-    material = _build("material", Material, {**_as(b.material), **_table(data, "material")})
-    scales = _build("scales", Scales, {**_as(b.scales), **_table(data, "scales")})
-    constraints = _build("constraints", Constraints, {**_as(b.constraints), **_table(data, "constraints")})
-    penalty = _build("penalty", Penalty, {**_as(b.penalty), **_table(data, "penalty")})
-    bounds = _bounds(_table(data, "bounds")) if "bounds" in data else b.bounds
-    fit = _build("fit", Fit, {**_as(b.fit), **_table(data, "fit")})
-    problem = Problem(
-        target=target,
-        workspace=workspace,
-        material=material,
-        weights=weights,
-        scales=scales,
-        constraints=constraints,
-        penalty=penalty,
-        bounds=bounds,
-        fit=fit,
-    )
+    problem = _problem(data, base.problem, root)
     ga = _build("ga", GASettings, {**base.ga.to_dict(), **_table(data, "ga")})
     polish = _build("polish", PolishSettings, {**base.polish.to_dict(), **_table(data, "polish")})
     tables = {name: _table(data, name) for name in ("scan", "pareto", "executor")}
@@ -375,6 +204,32 @@ def config_from_dict(data: Mapping, base: RunConfig | None = None, root=None) ->
         pareto=pareto,
         seed=data.get("seed", base.seed),
         executor=executor,
+    )
+
+
+def _problem(data: Mapping, b: Problem, root) -> Problem:
+    """The problem of a configuration: its tables over the base problem ``b``."""
+    weights = parse_weights(data["weights"]) if "weights" in data else b.weights
+    target = _target(data, root) if ("target" in data or "stiffness_range" in data) else b.target
+    workspace = _build("workspace", Workspace, {**_as(b.workspace), **_table(data, "workspace")})
+    if "workspace" not in data and ("target" in data or "stiffness_range" in data):
+        workspace = workspace_for(target, workspace)
+    material = _build("material", Material, {**_as(b.material), **_table(data, "material")})
+    scales = _build("scales", Scales, {**_as(b.scales), **_table(data, "scales")})
+    constraints = _build("constraints", Constraints, {**_as(b.constraints), **_table(data, "constraints")})
+    penalty = _build("penalty", Penalty, {**_as(b.penalty), **_table(data, "penalty")})
+    bounds = _bounds(_table(data, "bounds")) if "bounds" in data else b.bounds
+    fit = _build("fit", Fit, {**_as(b.fit), **_table(data, "fit")})
+    return Problem(
+        target=target,
+        workspace=workspace,
+        material=material,
+        weights=weights,
+        scales=scales,
+        constraints=constraints,
+        penalty=penalty,
+        bounds=bounds,
+        fit=fit,
     )
 
 

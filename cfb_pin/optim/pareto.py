@@ -20,7 +20,7 @@ from __future__ import annotations
 import hashlib
 import json
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +36,7 @@ from .epsilon import anchor_tasks, converged, epsilon_grid, grid_tasks, solve_ta
 from .front import merge_front
 from .nlp import bounded_nlp
 from .nsga import NSGAResult, run_nsga
-from .settings import PolishSettings
+from .settings import ParetoSettings, PolishSettings
 
 __all__ = [
     "STAGES_FOLDER",
@@ -52,94 +52,6 @@ STAGES_FOLDER = "stages"
 #: Which of two duplicate points is kept (lower first), and who wins within the merge tolerance.
 STAGE_PRIORITY = {"epsilon": 0, "weighted": 0, "anchor": 1, "nsga": 2}
 _RUN_FILE = "run.json"
-
-
-def _positive_int(key, value, low=1):
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise ConfigError(f"pareto.{key} must be an integer >= {low}, got {value!r}", key=f"pareto.{key}", value=value)
-    return int(value)
-
-
-@dataclass(frozen=True)
-class ParetoSettings:
-    """Settings of ``optimize --pareto`` (the ``[pareto]`` table of the TOML file).
-
-    Attributes:
-        population: NSGA-II designs per generation.
-        generations: NSGA-II generations (the initial population counting as the first).
-        objectives: Metrics of the front: E_T, I_mean, M, and optionally d_G (then NSGA-III).
-        fronts: Metrics f of the 2-D fronts E_T-f refined by the epsilon-constraint method.
-        epsilon_points: Bounds on E_T per 2-D front (both anchors included).
-        sweeps: Rounds of warm starts from the neighbouring points after the first round.
-        nsga_starts: NSGA-II designs each epsilon point starts from (the lightest within the bound, the nearest).
-        relax: Relative slack of a lexicographic anchor's first objective.
-        merge_tolerance: Relative tolerance of the merge (solver noise does not remove a refined point).
-        hv_reference: Hypervolume reference point in the normalised space (see :mod:`cfb_pin.optim.front`).
-        weighted: Weight triples (w_T, w_I, w_M) whose J is minimized and added to the front.
-        checkpoint_every: NSGA-II generations between checkpoints.
-    """
-
-    population: int = 200
-    generations: int = 300
-    objectives: tuple = ("E_T", "I_mean", "M")
-    fronts: tuple = ("M", "I_mean")
-    epsilon_points: int = 24
-    sweeps: int = 1
-    nsga_starts: int = 2
-    relax: float = 1e-6
-    merge_tolerance: float = 1e-6
-    hv_reference: float = 1.1
-    weighted: tuple = ((0.9, 0.0, 0.1),)
-    checkpoint_every: int = 25
-
-    def __post_init__(self):
-        for key, low in (("population", 8), ("generations", 1), ("epsilon_points", 2), ("checkpoint_every", 1)):
-            object.__setattr__(self, key, _positive_int(key, getattr(self, key), low))
-        for key in ("sweeps", "nsga_starts"):
-            object.__setattr__(self, key, _positive_int(key, getattr(self, key), 0))
-        objectives, fronts = tuple(self.objectives), tuple(self.fronts)
-        if objectives[:3] != ("E_T", "I_mean", "M") or objectives[3:] not in ((), ("d_G",)):
-            raise ConfigError(
-                f"pareto.objectives must be [E_T, I_mean, M] or [E_T, I_mean, M, d_G], got {list(objectives)}",
-                key="pareto.objectives",
-                value=list(objectives),
-            )
-        if not fronts or any(f not in objectives[1:] for f in fronts) or len(set(fronts)) != len(fronts):
-            raise ConfigError(
-                f"pareto.fronts must be distinct metrics among {list(objectives[1:])}, got {list(fronts)}",
-                key="pareto.fronts",
-                value=list(fronts),
-            )
-        for key, low, high in (("relax", 0.0, 0.1), ("merge_tolerance", 0.0, 0.1), ("hv_reference", 1.0, 10.0)):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not low < value <= high:
-                raise ConfigError(
-                    f"pareto.{key} must be a number in ({low:g}, {high:g}], got {value!r}",
-                    key=f"pareto.{key}",
-                    value=value,
-                )
-            object.__setattr__(self, key, float(value))
-        weighted = tuple(tuple(float(w) for w in triple) for triple in self.weighted)
-        from ..model.problem import Weights
-
-        for triple in weighted:
-            Weights.from_sequence(triple)  # raises a ConfigError naming the weights
-        object.__setattr__(self, "objectives", objectives)
-        object.__setattr__(self, "fronts", fronts)
-        object.__setattr__(self, "weighted", weighted)
-
-    def to_dict(self) -> dict:
-        """JSON-ready settings."""
-        return json_ready(asdict(self))
-
-    def replace(self, **changes) -> ParetoSettings:
-        """A copy with some settings changed (validated again)."""
-        return ParetoSettings(**{**asdict(self), **changes})
-
-    @classmethod
-    def quick(cls) -> ParetoSettings:
-        """A small budget for a first look (population 60, 60 generations, 12 points per front, no sweep)."""
-        return cls(population=60, generations=60, epsilon_points=12, sweeps=0)
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,8 @@ import pytest
 
 from cfb_pin.errors import ConfigError
 from cfb_pin.model.target import PolynomialTarget
-from cfb_pin.optim.config import RunConfig, config_from_dict, load_config, parse_numbers, parse_weights
+from cfb_pin.optim.config import RunConfig, config_from_dict, load_config
+from cfb_pin.optim.problem_options import parse_numbers, parse_weights
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "paper.toml"
 
@@ -124,3 +125,13 @@ def test_older_workers_keys_are_read_as_executor_workers_with_a_deprecation(tabl
     with pytest.raises(ConfigError, match=rf"{table}.workers = 3 contradicts executor.workers = 2") as info:
         config_from_dict({table: {"workers": 3}, "executor": {"workers": 2}})
     assert info.value.key == f"{table}.workers"
+
+
+def test_reading_a_configuration_imports_no_solver():
+    """Every settings dataclass lives in optim/settings.py: reading a run configuration does not import pymoo."""
+    import subprocess
+    import sys
+
+    code = "import sys, cfb_pin.optim.config; print('pymoo' in sys.modules, 'cfb_pin.optim.nsga' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["False", "False"]
