@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
-from ..errors import CfbPinError, ConfigError
+from ..errors import CfbPinError
 
 __all__ = ["build_parser", "main"]
 
@@ -40,15 +39,9 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _read_json(path: Path):
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ConfigError(f"Cannot read {path}: {exc}", key="file", value=str(path)) from exc
-
-
 def _inputs(design_arg: str):
     """(design, problem, spec, tolerance document, default output folder) of the DESIGN argument."""
+    from ..io.atomic import read_json
     from ..io.design_file import load_design
     from ..io.report import load_results
     from ..model.actuator_spec import ActuatorSpec
@@ -60,12 +53,12 @@ def _inputs(design_arg: str):
     results = load_results(path)
     spec = tolerance = None
     if (path / "actuator_check.json").is_file():
-        stored = dict(_read_json(path / "actuator_check.json").get("spec", {}))
+        stored = dict(read_json(path / "actuator_check.json", expect=dict, what="actuator check").get("spec", {}))
         for key in _SPEC_EXTRA_KEYS:
             stored.pop(key, None)
         spec = ActuatorSpec(**stored)
     if (path / "tolerance.json").is_file():
-        tolerance = _read_json(path / "tolerance.json")
+        tolerance = read_json(path / "tolerance.json", expect=dict, what="tolerance file")
     return results.design, results.problem, spec, tolerance, path
 
 

@@ -7,6 +7,7 @@ import io
 from pathlib import Path
 
 from ..model.design import PARAMETER_NAMES, PARAMETER_UNITS
+from ..model.objective import METRIC_UNITS
 from ..optim.catalogue import ROWS_FOLDER, CatalogueEntry, CatalogueResult
 from .atomic import json_ready, write_json_atomic, write_text_atomic
 from .results import write_results
@@ -31,15 +32,7 @@ CSV_COLUMNS = (
     "seconds",
     "error",
 )
-_UNITS = {
-    **PARAMETER_UNITS,
-    "E_T": "N mm",
-    "I_mean": "g mm^2",
-    "M": "g",
-    "d_G": "mm",
-    "J": "-",
-    "seconds": "s",
-}
+_UNITS = {**PARAMETER_UNITS, **{name: METRIC_UNITS[name] for name in _METRICS}, "seconds": "s"}
 
 
 def catalogue_rows(result: CatalogueResult) -> list[dict]:

@@ -29,6 +29,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..model.design import PARAMETER_NAMES, PARAMETER_UNITS, TABLE_II, Design
 from ..model.evaluator import evaluate
+from ..model.objective import METRIC_UNITS
 from ..model.problem import PAPER_WEIGHTS, Problem
 from .atomic import json_ready, write_json_atomic, write_text_atomic
 from .results import versions
@@ -192,12 +193,7 @@ def write_pareto(
         "objectives": list(result.objectives),
         "units": {
             **PARAMETER_UNITS,
-            "E_T": "N mm",
-            "max_torque_error": "N mm",
-            "I_mean": "g mm^2",
-            "M": "g",
-            "d_G": "mm",
-            "J": "-",
+            **{name: METRIC_UNITS[name] for name in ("E_T", "max_torque_error", "I_mean", "M", "d_G", "J")},
         },
         "J_weights": list(PAPER_WEIGHTS.as_tuple()),
         "points": list(result.points),

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..model.design import PARAMETER_UNITS, TABLE_II, Design
 from ..model.evaluator import Evaluation, evaluate
+from ..model.objective import METRIC_UNITS
 from ..model.problem import Problem, Weights
 from ..optim.selection import com_offsets
 from .atomic import json_ready, read_json, write_json_atomic, write_text_atomic
@@ -150,12 +151,7 @@ def _derived(design: Design, evaluation: Evaluation, reference: Evaluation, prob
     return {
         "units": {
             **PARAMETER_UNITS,
-            "E_T": "N mm",
-            "max_torque_error": "N mm",
-            "I_mean": "g mm^2",
-            "M": "g",
-            "d_G": "mm",
-            "l0": "mm",
+            **{name: METRIC_UNITS[name] for name in ("E_T", "max_torque_error", "I_mean", "M", "d_G", "l0")},
             "gear_inertia": "g mm^2",
         },
         "derived": {

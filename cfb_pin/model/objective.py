@@ -23,6 +23,7 @@ __all__ = [
     "LEAN_SAMPLE_OUTPUTS",
     "CONSTRAINT_NAMES",
     "METRIC_NAMES",
+    "METRIC_UNITS",
     "sample_function",
     "design_metrics",
 ]
@@ -83,6 +84,20 @@ METRIC_NAMES = (
     "feasible",
     "penalized",
 )
+
+#: Unit of each dimensioned scalar metric (the J terms are dimensionless: "-"), for the files that store them.
+METRIC_UNITS = {
+    "J": "-",
+    "J_T": "-",
+    "J_I": "-",
+    "J_M": "-",
+    "E_T": "N mm",
+    "max_torque_error": "N mm",
+    "I_mean": "g mm^2",
+    "M": "g",
+    "d_G": "mm",
+    "l0": "mm",
+}
 
 
 @functools.cache

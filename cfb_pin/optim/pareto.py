@@ -17,17 +17,16 @@ that found it.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from .._digest import json_digest
 from ..errors import ConfigError
 from ..executor import ExecutorSettings, TaskFailure, run_tasks
-from ..io.atomic import json_ready, read_json, write_json_atomic
+from ..io.atomic import json_ready, write_json_atomic
 from ..model.design import Design
 from ..model.evaluator import BatchEvaluator
 from ..model.objective import CONSTRAINT_NAMES, METRIC_NAMES
@@ -36,6 +35,7 @@ from .epsilon import anchor_tasks, converged, epsilon_grid, grid_tasks, solve_ta
 from .front import merge_front
 from .nlp import bounded_nlp
 from .nsga import NSGAResult, run_nsga
+from .resumable import check_batch_folder, load_record
 from .settings import ParetoSettings, PolishSettings
 
 __all__ = [
@@ -114,28 +114,12 @@ class _Store:
 
     def __init__(self, folder: Path, fingerprint: dict, resume: bool):
         self.folder = folder
-        self.digest = hashlib.sha256(json.dumps(fingerprint, sort_keys=True).encode()).hexdigest()[:16]
-        marker = folder / _RUN_FILE
-        if marker.exists() and not resume:
-            raise ConfigError(
-                f"{folder} already holds a Pareto run: pass --resume to continue it, or choose another output folder",
-                key="out",
-                value=str(folder),
-            )
-        if marker.exists() and read_json(marker) != fingerprint:
-            raise ConfigError(
-                f"{folder} holds a Pareto run with other settings; choose another output folder",
-                key="out",
-                value=str(folder),
-            )
-        write_json_atomic(marker, fingerprint)
+        self.digest = json_digest(fingerprint)
+        check_batch_folder(folder, _RUN_FILE, fingerprint, resume, what="Pareto run", started=False, items="stages")
+        write_json_atomic(folder / _RUN_FILE, fingerprint)
 
     def load(self, name: str):
-        try:
-            record = read_json(self.folder / f"{name}.json")
-        except (OSError, ValueError):
-            return None
-        return record if isinstance(record, dict) and record.get("fingerprint") == self.digest else None
+        return load_record(self.folder / f"{name}.json", self.digest)
 
     def save(self, name: str, record: dict) -> None:
         write_json_atomic(self.folder / f"{name}.json", {**record, "fingerprint": self.digest})
@@ -243,6 +227,29 @@ def _points(problem, settings, nsga, records, best):
     return tuple(points)
 
 
+def _nsga_stage(problem: Problem, settings: ParetoSettings, seed: int, store: _Store, progress: bool) -> NSGAResult:
+    """The NSGA-II population: from its stage file, else run (checkpointed) and saved."""
+    stored = store.load("nsga")
+    if stored is not None:
+        nsga = NSGAResult.from_dict(stored)
+    else:
+        with BatchEvaluator(problem) as evaluator:
+            nsga = run_nsga(
+                problem,
+                settings.objectives,
+                population=settings.population,
+                generations=settings.generations,
+                seed=seed,
+                evaluator=evaluator,
+                checkpoint=store.folder / "nsga.npz",
+                checkpoint_every=settings.checkpoint_every,
+                fingerprint=store.digest,
+                progress=progress,
+            )
+        store.save("nsga", nsga.to_dict())
+    return nsga
+
+
 def run_pareto(
     problem: Problem,
     folder,
@@ -281,24 +288,7 @@ def run_pareto(
     store = _Store(folder / STAGES_FOLDER, fingerprint, resume)
     executor = ExecutorSettings() if executor is None else executor
     try:
-        stored = store.load("nsga")
-        if stored is not None:
-            nsga = NSGAResult.from_dict(stored)
-        else:
-            with BatchEvaluator(problem) as evaluator:
-                nsga = run_nsga(
-                    problem,
-                    settings.objectives,
-                    population=settings.population,
-                    generations=settings.generations,
-                    seed=int(seed),
-                    evaluator=evaluator,
-                    checkpoint=store.folder / "nsga.npz",
-                    checkpoint_every=settings.checkpoint_every,
-                    fingerprint=store.digest,
-                    progress=progress,
-                )
-            store.save("nsga", nsga.to_dict())
+        nsga = _nsga_stage(problem, settings, int(seed), store, progress)
         bounded_nlp(problem.workspace, polish, problem.fit.torque_band is not None)  # inherited by forked workers
         records, grids, best, failures, computed = _refine(problem, settings, polish, nsga, store, executor, progress)
     except KeyboardInterrupt:
