@@ -23,6 +23,61 @@ def _value(record, name):
     return record["metrics"][name]
 
 
+def _draw_front(ax, points, metric) -> None:
+    """The front points by stage and the nondominated line in (E_T, metric)."""
+    for stage, (label, marker, colour, size) in _STAGES.items():
+        chosen = [p for p in points if p["stage"] == stage]
+        if chosen:
+            ax.scatter(
+                [_value(p, "E_T") for p in chosen],
+                [_value(p, metric) for p in chosen],
+                s=size,
+                marker=marker,
+                color=colour,
+                label=label,
+                zorder=3,
+                edgecolors="none",
+            )
+    pairs = np.array([[_value(p, "E_T"), _value(p, metric)] for p in points]).reshape(-1, 2)
+    line = pairs[nondominated(pairs)] if len(pairs) else pairs
+    line = line[np.argsort(line[:, 0])]
+    ax.plot(line[:, 0], line[:, 1], color="tab:blue", lw=0.8, zorder=2, label=f"front in E_T-{metric}")
+
+
+def _draw_scan_and_references(ax, metric, scan, references) -> None:
+    """The weight scan's feasible designs (crosses) and the named reference designs (black markers)."""
+    if scan:
+        feasible = [r for r in scan if r["metrics"]["feasible"]]
+        ax.scatter(
+            [_value(r, "E_T") for r in feasible],
+            [_value(r, metric) for r in feasible],
+            marker="x",
+            color="tab:orange",
+            s=28,
+            label="weight scan",
+            zorder=4,
+        )
+    for record, (marker, size) in zip(references or (), [("*", 120), ("D", 40), ("^", 50), ("v", 50)] * 4):
+        ax.scatter(
+            _value(record, "E_T"), _value(record, metric), marker=marker, s=size, color="k", zorder=5,
+            label=record["name"],
+        )  # fmt: skip
+
+
+def _draw_marked(ax, points, metric, knees, selected) -> None:
+    """The knee of the panel's front (ringed) and the selection rule's design (squared)."""
+    marks = []
+    if knees and metric in knees:
+        marks.append((points[knees[metric]], {"s": 140, "edgecolors": "tab:purple", "linewidths": 1.4}, "knee"))
+    if selected is not None:
+        style = {"s": 110, "marker": "s", "edgecolors": "tab:red", "linewidths": 1.2}
+        marks.append((points[selected], style, "selection rule"))
+    for point, style, label in marks:
+        ax.scatter(
+            _value(point, "E_T"), _value(point, metric), facecolors="none", zorder=6, label=label, **style
+        )  # fmt: skip
+
+
 def plot_pareto_fronts(points, *, metrics=("M", "I_mean"), scan=None, references=None, knees=None, selected=None):
     """E_T (log) against each metric: front points by stage, the scan's designs and reference designs overlaid.
 
@@ -39,69 +94,9 @@ def plot_pareto_fronts(points, *, metrics=("M", "I_mean"), scan=None, references
     """
     figure, axes = new_figure(1, len(metrics), figsize=(4.4 * len(metrics), 3.6), squeeze=False)
     for ax, metric in zip(axes[0], metrics):
-        for stage, (label, marker, colour, size) in _STAGES.items():
-            chosen = [p for p in points if p["stage"] == stage]
-            if chosen:
-                ax.scatter(
-                    [_value(p, "E_T") for p in chosen],
-                    [_value(p, metric) for p in chosen],
-                    s=size,
-                    marker=marker,
-                    color=colour,
-                    label=label,
-                    zorder=3,
-                    edgecolors="none",
-                )
-        pairs = np.array([[_value(p, "E_T"), _value(p, metric)] for p in points]).reshape(-1, 2)
-        line = pairs[nondominated(pairs)] if len(pairs) else pairs
-        line = line[np.argsort(line[:, 0])]
-        ax.plot(line[:, 0], line[:, 1], color="tab:blue", lw=0.8, zorder=2, label=f"front in E_T-{metric}")
-        if scan:
-            feasible = [r for r in scan if r["metrics"]["feasible"]]
-            ax.scatter(
-                [_value(r, "E_T") for r in feasible],
-                [_value(r, metric) for r in feasible],
-                marker="x",
-                color="tab:orange",
-                s=28,
-                label="weight scan",
-                zorder=4,
-            )
-        for record, (marker, size) in zip(references or (), [("*", 120), ("D", 40), ("^", 50), ("v", 50)] * 4):
-            ax.scatter(
-                _value(record, "E_T"),
-                _value(record, metric),
-                marker=marker,
-                s=size,
-                color="k",
-                zorder=5,
-                label=record["name"],
-            )
-        if knees and metric in knees:
-            p = points[knees[metric]]
-            ax.scatter(
-                _value(p, "E_T"),
-                _value(p, metric),
-                s=140,
-                facecolors="none",
-                edgecolors="tab:purple",
-                linewidths=1.4,
-                zorder=6,
-                label="knee",
-            )
-        if selected is not None:
-            p = points[selected]
-            ax.scatter(
-                _value(p, "E_T"),
-                _value(p, metric),
-                s=110,
-                marker="s",
-                facecolors="none",
-                edgecolors="tab:red",
-                linewidths=1.2,
-                zorder=6,
-                label="selection rule",
-            )
+        _draw_front(ax, points, metric)
+        _draw_scan_and_references(ax, metric, scan, references)
+        _draw_marked(ax, points, metric, knees, selected)
         ax.set_xscale("log")
         ax.set_xlabel(r"torque RMSE $E_T$ (N mm)")
         ax.set_ylabel(_LABELS.get(metric, metric))
