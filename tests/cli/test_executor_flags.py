@@ -97,8 +97,7 @@ def test_tolerance_on_a_local_cluster_starts_it_once_for_its_three_stages(tmp_pa
     monkeypatch.setattr(executor_module, "_close_client", closed.append)
     on_pool = _tolerance(tmp_path / "pool", "--workers", "2")
     assert _tolerance(tmp_path / "dask", "--cluster", "local:2", "--retries", "2") == on_pool
-    # the TOML's [executor] workers = 1 stays in the settings (a cluster ignores it); --cluster and --retries override
-    assert opened == [ExecutorSettings(workers=1, cluster="local:2", retries=2)] and closed == [dask_cluster[1]]
+    assert opened == [ExecutorSettings(cluster="local:2", retries=2)] and closed == [dask_cluster[1]]
 
 
 def test_tolerance_on_a_running_scheduler_gives_the_pool_document(tmp_path, dask_cluster):
