@@ -16,6 +16,7 @@ import time
 
 import casadi as ca
 import numpy as np
+from _timing import best_of
 
 from cfb_pin.description.urdf import actuator_urdf, branch_urdf
 from cfb_pin.model.design import TABLE_II
@@ -24,15 +25,6 @@ from cfb_pin.multibody.fast_closure import CompiledClosure
 from cfb_pin.multibody.loader import frame_position, load_model, solve_closure, sweep_branch
 from cfb_pin.multibody.mass import mass_properties
 from cfb_pin.units import m_to_mm
-
-
-def best_time(function, repeats: int) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        best = min(best, time.perf_counter() - start)
-    return best
 
 
 def side_by_side(label: str, reference, compiled, count: int, repeats: int) -> None:
@@ -92,7 +84,7 @@ def main() -> None:
             worst, float(np.abs(m_to_mm(frame_position(branch, solution.q, "spring_P"))[:2] - closed_form).max())
         )
     print(f"worst |P_pinocchio - P_closed_form| over the sweep: {worst:.1e} mm")
-    seconds = best_time(lambda: [mass_properties(branch, s.q) for s in solutions], args.repeats)
+    seconds = best_of(lambda: [mass_properties(branch, s.q) for s in solutions], args.repeats)
     print(f"mass_properties (ccrba): {args.samples / seconds:,.0f} evaluations/s")
 
     actuator = load_model(actuator_urdf(TABLE_II))

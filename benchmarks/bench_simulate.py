@@ -17,6 +17,7 @@ import time
 from dataclasses import replace
 
 import numpy as np
+from _timing import best_of
 
 from cfb_pin.description.mjcf import MjcfOptions
 from cfb_pin.io.design_file import load_design
@@ -24,16 +25,6 @@ from cfb_pin.model.conditions import default_conditions
 from cfb_pin.multibody.integrate import DEFAULT_TIME_STEP, SimulationSettings
 from cfb_pin.validation.models import CARRIER_JOINTS, actuator_model
 from cfb_pin.validation.responses import run_condition
-
-
-def best_of(repeats: int, run) -> float:
-    """Smallest wall time of ``repeats`` calls of ``run``, s."""
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        run()
-        best = min(best, time.perf_counter() - start)
-    return best
 
 
 def main() -> None:
@@ -62,7 +53,7 @@ def main() -> None:
     q = actuator.closed_configuration(0.3, -0.2, 0.05)
     v = system.project_velocity(q, np.zeros(system.model.nv), [1.0, -1.0], CARRIER_JOINTS)
     n = 2000
-    per_call = best_of(3, lambda: [system.accelerations(q, v, [0.0, 0.0], CARRIER_JOINTS) for _ in range(n)]) / n
+    per_call = best_of(lambda: [system.accelerations(q, v, [0.0, 0.0], CARRIER_JOINTS) for _ in range(n)], 3) / n
     print(
         f"constrained dynamics (KKT, {system.model.nv} dofs, {system.n_loop_rows} loop rows + 2 carrier rows): "
         f"{per_call * 1e6:.1f} us per evaluation"
@@ -101,7 +92,7 @@ def main() -> None:
     print(f"MuJoCo, step {args.mujoco_time_step:g} s ({options.integrator}), carriers prescribed kinematically:")
     for condition in default_conditions():
         wall = best_of(
-            args.repeats, lambda condition=condition: simulate_condition_mujoco(design, condition, options=options)
+            lambda condition=condition: simulate_condition_mujoco(design, condition, options=options), args.repeats
         )
         print(
             f"  {condition.name:<9} {condition.duration:g} s simulated in {wall:.2f} s: "

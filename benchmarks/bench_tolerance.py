@@ -9,7 +9,8 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import time
+
+from _timing import best_of
 
 from cfb_pin.asbuilt.allocation import AllocationSettings, allocate
 from cfb_pin.asbuilt.first_order import first_order
@@ -21,16 +22,6 @@ from cfb_pin.model.design import TABLE_II
 from cfb_pin.model.evaluator import BatchEvaluator
 from cfb_pin.model.problem import Problem
 from cfb_pin.optim.robust import RobustEvaluator, RobustSettings
-
-
-def best_of(function, repeats: int = 3) -> float:
-    """Shortest wall time of ``repeats`` calls, s."""
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        best = min(best, time.perf_counter() - start)
-    return best
 
 
 def main() -> None:
