@@ -210,20 +210,24 @@ class ArrayGA(Algorithm):
         s, free = self.settings, int(np.count_nonzero(self.problem.xu > self.problem.xl))
         return s.mutation_probability if s.mutation_probability is not None else min(0.5, 1.0 / max(free, 1))
 
-    def _offspring(self) -> np.ndarray:
+    def _operator_settings(self) -> dict:
+        """The offspring step's settings (the same every generation)."""
         s = self.settings
-        settings = {
+        return {
             "population": s.population,
             "crossover_eta": s.crossover_eta,
             "crossover_probability": s.crossover_probability,
             "mutation_eta": s.mutation_eta,
             "mutation_probability": self._mutation_probability(),
         }
+
+    def _offspring(self) -> np.ndarray:
         if self.kernel is None:
             lower, upper = self.problem.xl, self.problem.xu
-            return offspring(self.X, lower, upper, self.random_state, **settings, pymoo=self.operators == "pymoo")
-        if self._generation is None:
-            self._generation = self.kernel.generation(self.problem.xl, self.problem.xu, **settings)
+            pymoo = self.operators == "pymoo"
+            return offspring(self.X, lower, upper, self.random_state, **self._operator_settings(), pymoo=pymoo)
+        if self._generation is None:  # bounds, settings and scratch arrays, built once per run
+            self._generation = self.kernel.generation(self.problem.xl, self.problem.xu, **self._operator_settings())
         return self._generation.offspring(self.X, self.random_state)
 
     def _survive(self, X, F, G) -> None:
