@@ -152,21 +152,24 @@ def _no_compiler_warning() -> None:
     )
 
 
-def _build(name: str, source: str, flags, compiler: str, use_cache: bool) -> tuple[Path | None, str]:
+def _build(name: str, source, flags, compiler: str, use_cache: bool, identity=None) -> tuple[Path | None, str]:
     """Compile ``source`` to a cached shared library: (path, "") or (None, the compiler's complaint).
 
-    The cache key hashes the source, the package and CasADi versions, the flags and the compiler.
+    The cache key hashes the source (or ``identity``, a text that determines the source), the package
+    and CasADi versions, the flags and the compiler. ``source`` may be a callable returning the C text:
+    it is called only when no verified library is cached.
     """
     from .._version import __version__
 
-    key = hashlib.sha256(f"{source}|{__version__}|{ca.__version__}|{' '.join(flags)}|{compiler}".encode()).hexdigest()
+    text = source if identity is None else identity
+    key = hashlib.sha256(f"{text}|{__version__}|{ca.__version__}|{' '.join(flags)}|{compiler}".encode()).hexdigest()
     folder, _ = library_folder(cache_dir())  # a read-only cache: a temporary folder, with a warning
     target = folder / f"{name}_{key[:20]}.so"
     if use_cache and is_verified(target):  # a library whose recorded SHA-256 mismatches is rebuilt, not loaded
         return target, ""
     with tempfile.TemporaryDirectory(prefix="cfb_pin_cg_") as tmp:
         source_path = Path(tmp) / f"{name}.c"
-        source_path.write_text(source)
+        source_path.write_text(source() if callable(source) else source)
         partial = target.with_name(f"{target.stem}.{socket.gethostname()}.{os.getpid()}.tmp.so")  # hosts may share it
         result = subprocess.run(
             [compiler, *flags, str(source_path), "-o", str(partial), "-lm"], capture_output=True, text=True
@@ -207,21 +210,29 @@ def compile_function(function: ca.Function, *, flags=DEFAULT_FLAGS, use_cache: b
     return CompiledFunction(ca.external(name, str(target)), target)
 
 
-def compile_source(name: str, source: str, flags=DEFAULT_FLAGS, *, use_cache: bool = True) -> Path | None:
-    """Compile hand-written C ``source`` to a cached shared library (the same cache and key), or None.
+def compile_source(
+    name: str, source, flags=DEFAULT_FLAGS, *, use_cache: bool = True, identity: str | None = None
+) -> Path | None:
+    """Compile C ``source`` to a cached shared library (the same cache and key), or None.
 
     None (no warning) when there is no compiler or it rejects the source: the caller uses its Python path.
 
     Args:
         name: Library name (a prefix of the cached file's name).
-        source: The C source.
+        source: The C source, or a callable returning it (called only when the library must be built;
+            then give ``identity``).
         flags: Compiler flags (part of the cache key).
         use_cache: Reuse (and store) the shared library in :func:`cache_dir`.
+        identity: A text that determines the source completely (e.g. a serialized CasADi graph and the
+            version of the code that generates C from it), hashed into the cache key instead of the
+            source, so a cached library is found without generating its source. None: the source itself.
     """
+    if callable(source) and identity is None:
+        raise TypeError("compile_source: a generated (callable) source needs an identity for the cache key")
     compiler = find_compiler()
     if compiler is None:
         return None
-    library, _ = _build(name, source, tuple(flags), compiler, use_cache)
+    library, _ = _build(name, source, tuple(flags), compiler, use_cache, identity)
     return library
 
 

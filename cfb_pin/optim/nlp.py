@@ -11,10 +11,13 @@ epsilon-constraint points (:mod:`cfb_pin.optim.epsilon`).
 from __future__ import annotations
 
 import functools
+import warnings
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
+from ..model._codegen import CompilerWarning, find_compiler
 from ..model.design import N_PARAMETERS
 from ..model.geometry import installation, pose, unpack
 from ..model.mass_properties import gear_hole_margin
@@ -22,6 +25,7 @@ from ..model.objective import CONSTRAINT_NAMES, LEAN_SAMPLE_OUTPUTS, METRIC_NAME
 from ..model.problem import PROBLEM_PARAMETER_NAMES
 from ..model.problem import problem_parameter as _param
 from ..model.target import Workspace
+from .nlp_library import load_nlp, nlp_library
 from .settings import PolishSettings
 
 __all__ = ["SMOOTH_CONSTRAINT_GROUPS", "NLP_METRICS", "smooth_constraints", "design_nlp", "bounded_nlp"]
@@ -100,33 +104,38 @@ def smooth_constraints(x, params, per_sample, reference=None):
 NLP_METRICS = ("E_T", "I_mean", "M", "d_G")
 
 
-@functools.lru_cache(maxsize=8)
-def design_nlp(
-    workspace: Workspace, settings: PolishSettings, band: bool = False, minimax: bool = False, bounded: bool = False
-):
-    """IPOPT solver of one workspace; (weights, params, reference, lower bounds, box spans) are NLP parameters.
+@dataclass(frozen=True)
+class _Graph:
+    """The NLP as CasADi expressions of one symbol type (SX: today's inlined graph; MX: samples mapped).
 
-    With ``band`` the torque band's rows join the constraints. With ``minimax`` the torque term is an
-    epigraph variable t >= |tau_B_j - tau_ref_j| / max|tau_ref| (2N more rows), the NLP's last variable,
-    so the objective stays smooth; at the optimum t = e_max / max|tau_ref|, the GA's J_T.
-    With ``bounded`` (not with ``minimax``) the objective is J(weights) + sum_k c_k m_k and the rows
-    m_k / b_k - 1 <= 0 follow, m = NLP_METRICS, with (c, b) appended to the parameters; a bound row is
-    switched off by its upper bound (+inf). Returns (solver, constraint rows of (z, params, reference,
-    lower, span), smooth row groups, KKT function of (x, p, lam_g, lam_x) -> (stationarity, all rows)).
+    Attributes:
+        nlp: {"x", "p", "f", "g"} as ``nlpsol`` takes it.
+        constraints: Function (z, params, reference, lower, span) -> the smooth rows g (no epigraph or bound rows).
+        kkt: Function (x, p, lam_g, lam_x) -> (stationarity, every row).
+        groups: For each smooth row, the index of the evaluator margin it refines.
     """
-    z = ca.SX.sym("z", N_PARAMETERS)
-    weights = ca.SX.sym("weights", 3)
-    params = ca.SX.sym("params", len(PROBLEM_PARAMETER_NAMES))
-    reference = ca.SX.sym("reference", workspace.samples)
-    lower = ca.SX.sym("lower", N_PARAMETERS)
-    span = ca.SX.sym("span", N_PARAMETERS)
+
+    nlp: dict
+    constraints: ca.Function
+    kkt: ca.Function
+    groups: np.ndarray
+
+
+def _graph(workspace: Workspace, band: bool, minimax: bool, bounded: bool, symbol=ca.SX) -> _Graph:
+    """The NLP of :func:`design_nlp` built with ``symbol`` (ca.SX or ca.MX) variables: one builder, two graphs."""
+    z = symbol.sym("z", N_PARAMETERS)
+    weights = symbol.sym("weights", 3)
+    params = symbol.sym("params", len(PROBLEM_PARAMETER_NAMES))
+    reference = symbol.sym("reference", workspace.samples)
+    lower = symbol.sym("lower", N_PARAMETERS)
+    span = symbol.sym("span", N_PARAMETERS)
     x = lower + span * z
     metrics, _, per_sample = design_metrics(x, weights, params, reference, workspace.flexions(), full=False)
     g, groups = smooth_constraints(x, params, per_sample, reference if band else None)
     variables, objective, rows = z, metrics[METRIC_NAMES.index("J")], g
     p = [weights, params, reference, lower, span]
     if minimax:
-        t = ca.SX.sym("t")
+        t = symbol.sym("t")
         error = (per_sample[LEAN_SAMPLE_OUTPUTS.index("torque"), :].T - reference) / ca.mmax(ca.fabs(reference))
         variables, rows = ca.vertcat(z, t), ca.vertcat(g, error - t, -error - t)
         objective = (
@@ -135,11 +144,20 @@ def design_nlp(
             + weights[2] * metrics[METRIC_NAMES.index("J_M")]
         )
     elif bounded:
-        c, b = ca.SX.sym("c", len(NLP_METRICS)), ca.SX.sym("b", len(NLP_METRICS))
+        c, b = symbol.sym("c", len(NLP_METRICS)), symbol.sym("b", len(NLP_METRICS))
         chosen = ca.vertcat(*[metrics[METRIC_NAMES.index(name)] for name in NLP_METRICS])
         objective, rows, p = objective + ca.dot(c, chosen), ca.vertcat(g, chosen / b - 1), p + [c, b]
     nlp = {"x": variables, "p": ca.vertcat(*p), "f": objective, "g": rows}
-    options = {
+    constraints = ca.Function("cfb_polish_g", [z, params, reference, lower, span], [g])
+    lam_g, lam_x = symbol.sym("lam_g", rows.shape[0]), symbol.sym("lam_x", variables.shape[0])
+    stationarity = ca.gradient(objective, variables) + ca.jtimes(rows, variables, lam_g, True) + lam_x
+    kkt = ca.Function("cfb_kkt", [variables, nlp["p"], lam_g, lam_x], [stationarity, rows])
+    return _Graph(nlp, constraints, kkt, groups)
+
+
+def _ipopt_options(settings: PolishSettings) -> dict:
+    """nlpsol's options of the polishing NLP (IPOPT's tolerances and limits; no part of the generated code)."""
+    return {
         "print_time": False,
         "ipopt.print_level": 0,
         "ipopt.sb": "yes",
@@ -150,12 +168,58 @@ def design_nlp(
         "ipopt.bound_relax_factor": 0.0,
         "ipopt.mu_strategy": "adaptive",
     }
-    solver = ca.nlpsol("cfb_bounded" if bounded else "cfb_polish", "ipopt", nlp, options)
-    constraints = ca.Function("cfb_polish_g", [z, params, reference, lower, span], [g])
-    lam_g, lam_x = ca.SX.sym("lam_g", rows.shape[0]), ca.SX.sym("lam_x", variables.shape[0])
-    stationarity = ca.gradient(objective, variables) + ca.jtimes(rows, variables, lam_g, True) + lam_x
-    kkt = ca.Function("cfb_kkt", [variables, nlp["p"], lam_g, lam_x], [stationarity, rows])
-    return solver, constraints, groups, kkt
+
+
+@functools.lru_cache(maxsize=8)
+def design_nlp(
+    workspace: Workspace,
+    settings: PolishSettings,
+    band: bool = False,
+    minimax: bool = False,
+    bounded: bool = False,
+    compiled: bool = True,
+):
+    """IPOPT solver of one workspace; (weights, params, reference, lower bounds, box spans) are NLP parameters.
+
+    With ``band`` the torque band's rows join the constraints. With ``minimax`` the torque term is an
+    epigraph variable t >= |tau_B_j - tau_ref_j| / max|tau_ref| (2N more rows), the NLP's last variable,
+    so the objective stays smooth; at the optimum t = e_max / max|tau_ref|, the GA's J_T.
+    With ``bounded`` (not with ``minimax``) the objective is J(weights) + sum_k c_k m_k and the rows
+    m_k / b_k - 1 <= 0 follow, m = NLP_METRICS, with (c, b) appended to the parameters; a bound row is
+    switched off by its upper bound (+inf). Returns (solver, constraint rows of (z, params, reference,
+    lower, span), smooth row groups, KKT function of (x, p, lam_g, lam_x) -> (stationarity, all rows)).
+
+    ``compiled`` (default): IPOPT calls the NLP's functions and derivatives from a C library generated from
+    the MX graph (samples mapped) and cached (:mod:`cfb_pin.optim.nlp_library`), so a warm run does not
+    rebuild the symbolic Hessian; without a working compiler, or with ``compiled=False``, CasADi builds them
+    on the SX graph (the per-sample function inlined) and runs them on its virtual machine.
+    """
+    name = "cfb_bounded" if bounded else "cfb_polish"
+    if compiled:
+        loaded = _compiled_nlp(workspace, settings, name, band, minimax, bounded)
+        if loaded is not None:
+            return loaded
+    graph = _graph(workspace, band, minimax, bounded, ca.SX)
+    solver = ca.nlpsol(name, "ipopt", graph.nlp, _ipopt_options(settings))
+    return solver, graph.constraints, graph.groups, graph.kkt
+
+
+def _compiled_nlp(workspace, settings, name, band, minimax, bounded):
+    """:func:`design_nlp`'s tuple from the cached NLP library, or None (no compiler, or it failed: a warning)."""
+    if find_compiler() is None:
+        return None
+    graph = _graph(workspace, band, minimax, bounded, ca.MX)
+    variant = f"{name}{'_band' if band else ''}{'_minimax' if minimax else ''}_{workspace.samples}"
+    library = nlp_library(variant, graph.nlp, (graph.constraints, graph.kkt))
+    if library is None:
+        warnings.warn(
+            f"Compiling the NLP {variant} failed; IPOPT's functions run on CasADi's virtual machine",
+            CompilerWarning,
+            stacklevel=3,
+        )
+        return None
+    solver, (constraints, kkt) = load_nlp(library, name, _ipopt_options(settings), ("cfb_polish_g", "cfb_kkt"))
+    return solver, constraints, graph.groups, kkt
 
 
 def bounded_nlp(workspace: Workspace, settings: PolishSettings | None = None, band: bool = False):

@@ -1,0 +1,156 @@
+"""The compiled NLP library: the same functions, derivatives and IPOPT runs as the SX NLP, and its cache."""
+
+from __future__ import annotations
+
+import os
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from cfb_pin.model._codegen import CompilerWarning, compile_source
+from cfb_pin.model._libcache import is_verified
+from cfb_pin.model.design import TABLE_II
+from cfb_pin.model.problem import Fit
+from cfb_pin.optim import nlp as nlp_module
+from cfb_pin.optim import nlp_library
+from cfb_pin.optim.nlp import NLP_METRICS, design_nlp
+from cfb_pin.optim.settings import PolishSettings
+
+#: (band, minimax, bounded): the polishing NLP, with a torque band, the minimax epigraph, the bounded NLP.
+VARIANTS = [(False, False, False), (True, False, False), (False, True, False), (False, False, True)]
+FUNCTIONS = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
+
+
+def _parameters(problem, minimax: bool, bounded: bool, rng):
+    lower, upper = problem.bounds.as_arrays()
+    weights = rng.random(3)
+    p = [weights, problem.parameters(), problem.reference(), lower, upper - lower]
+    if bounded:
+        p += [rng.random(len(NLP_METRICS)), np.array([0.5, 5e4, 40.0, 3.0])]
+    return np.concatenate(p), lower, upper - lower
+
+
+def _close(new, old, label):
+    new, old = np.asarray(ca.DM(new).full()), np.asarray(ca.DM(old).full())
+    scale = max(1.0, float(np.max(np.abs(old))))
+    np.testing.assert_allclose(new, old, rtol=1e-12, atol=1e-12 * scale, err_msg=label)
+
+
+@pytest.mark.parametrize("band, minimax, bounded", VARIANTS)
+def test_compiled_functions_equal_the_sx_functions(small_problem, feasible_designs, band, minimax, bounded):
+    """f, g, grad f, jac g, the Hessian of the Lagrangian, the rows and the KKT function at random points."""
+    problem = small_problem.replace(fit=Fit(torque_band=3.0)) if band else small_problem
+    settings = PolishSettings()
+    new = design_nlp(problem.workspace, settings, band, minimax, bounded)
+    old = design_nlp(problem.workspace, settings, band, minimax, bounded, compiled=False)
+    assert new[0].get_function("nlp_hess_l").is_a("External", True) and new[1].is_a("External", True)
+    assert old[1].class_name() == "SXFunction" and np.array_equal(new[2], old[2])
+    rng = np.random.default_rng(3)
+    for x in feasible_designs[:4]:
+        p, lower, span = _parameters(problem, minimax, bounded, rng)
+        z = (x - lower) / span
+        variables = np.append(z, rng.random()) if minimax else z
+        n_rows = old[3].size1_out(1)
+        lam_g, lam_x, lam_f = rng.normal(size=n_rows), rng.normal(size=variables.size), rng.random()
+        inputs = {
+            "nlp_f": (variables, p),
+            "nlp_g": (variables, p),
+            "nlp_grad_f": (variables, p),
+            "nlp_jac_g": (variables, p),
+            "nlp_hess_l": (variables, p, lam_f, lam_g),
+        }
+        for name in FUNCTIONS:
+            arguments = list(inputs[name])
+            outputs = zip(new[0].get_function(name).call(arguments), old[0].get_function(name).call(arguments))
+            for k, (a, b) in enumerate(outputs):
+                _close(a, b, f"{name} output {k}")
+        constraint_inputs = (z, problem.parameters(), problem.reference(), lower, span)
+        _close(new[1](*constraint_inputs), old[1](*constraint_inputs), "constraints")
+        kkt_inputs = [variables, p, lam_g, lam_x]
+        for a, b in zip(new[3].call(kkt_inputs), old[3].call(kkt_inputs)):
+            _close(a, b, "kkt")
+
+
+@pytest.mark.parametrize("band, minimax, bounded", VARIANTS[:3])
+def test_compiled_and_sx_ipopt_runs_agree(small_problem, band, minimax, bounded):
+    """The same iterations, status, design and objective from the same start."""
+    problem = small_problem.replace(fit=Fit(torque_band=3.0)) if band else small_problem
+    settings = PolishSettings()
+    lower, upper = problem.bounds.as_arrays()
+    span = upper - lower
+    starts = [TABLE_II.to_array(), TABLE_II.replace(theta0=1.15, l2=TABLE_II.l2 * 1.03).to_array()]
+    p = np.concatenate([[0.9, 0.0, 0.1], problem.parameters(), problem.reference(), lower, span])
+    runs = []
+    for compiled in (True, False):
+        solver, _, groups, _ = design_nlp(problem.workspace, settings, band, minimax, False, compiled)
+        ubg = np.full(len(groups), -settings.constraint_margin)
+        upper_z = np.ones(11)
+        if minimax:
+            ubg, upper_z = np.concatenate([ubg, np.zeros(2 * problem.workspace.samples)]), np.append(upper_z, np.inf)
+        for start in starts:
+            z0 = (start - lower) / span
+            x0 = np.append(z0, 0.02) if minimax else z0
+            solution = solver(x0=x0, p=p, lbx=0.0, ubx=upper_z, ubg=ubg)
+            stats = solver.stats()
+            runs.append(
+                (np.asarray(solution["x"]).ravel(), float(solution["f"]), stats["return_status"], stats["iter_count"])
+            )
+    for (x_new, f_new, status_new, it_new), (x_old, f_old, status_old, it_old) in zip(runs[:2], runs[2:]):
+        assert status_new == status_old == "Solve_Succeeded" and it_new == it_old
+        assert f_new == pytest.approx(f_old, rel=1e-12)
+        np.testing.assert_allclose(x_new, x_old, rtol=1e-9, atol=1e-10)
+
+
+def test_without_a_compiler_the_sx_nlp_is_used(small_problem, monkeypatch):
+    monkeypatch.setattr(nlp_module, "find_compiler", lambda: None)
+    solver, constraints, _, kkt = design_nlp(small_problem.workspace, PolishSettings(max_iterations=123))
+    assert constraints.class_name() == kkt.class_name() == "SXFunction"
+    assert not solver.get_function("nlp_hess_l").is_a("External", True)
+
+
+def test_a_failed_compile_warns_and_uses_the_sx_nlp(small_problem, monkeypatch):
+    monkeypatch.setattr(nlp_module, "nlp_library", lambda *args, **kwargs: None)
+    with pytest.warns(CompilerWarning, match="virtual machine"):
+        _, constraints, _, _ = design_nlp(small_problem.workspace, PolishSettings(max_iterations=124))
+    assert constraints.class_name() == "SXFunction"
+
+
+def _tiny_nlp(weight: float = 100.0) -> dict:
+    """A Rosenbrock-like NLP with its per-sample work mapped over 5 samples."""
+    t, y = ca.SX.sym("t"), ca.SX.sym("y", 2)
+    term = ca.Function("term", [t, y], [(y[0] - t) ** 2 + weight * (y[1] - y[0] ** 2) ** 2])
+    x, p = ca.MX.sym("x", 2), ca.MX.sym("p")
+    f = ca.sum2(term.map(5)(ca.DM(np.linspace(0.5, 1.5, 5)).T, x)) * p
+    return {"x": x, "p": p, "f": f, "g": ca.sumsqr(x)}
+
+
+def test_the_library_is_found_from_the_graph_rebuilt_when_damaged_and_new_when_the_graph_changes(tmp_path, monkeypatch):
+    monkeypatch.setenv("CFB_PIN_CACHE", str(tmp_path))
+    generated = []
+    original = nlp_library._generate
+    monkeypatch.setattr(nlp_library, "_generate", lambda *a: generated.append(1) or original(*a))
+    library = nlp_library.nlp_library("cfb_test_nlp", _tiny_nlp())
+    assert library.parent == tmp_path and is_verified(library) and len(generated) == 1
+    solver, _ = nlp_library.load_nlp(library, "tiny", {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"})
+    reference = ca.nlpsol(
+        "tiny_sx", "ipopt", _tiny_nlp(), {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"}
+    )
+    arguments = {"x0": [0.3, 0.2], "p": 2.0, "ubg": 1.5}
+    np.testing.assert_allclose(
+        np.asarray(solver(**arguments)["x"]), np.asarray(reference(**arguments)["x"]), rtol=1e-12
+    )
+    assert nlp_library.nlp_library("cfb_test_nlp", _tiny_nlp()) == library and len(generated) == 1  # no generation
+    changed = nlp_library.nlp_library("cfb_test_nlp", _tiny_nlp(weight=90.0))
+    assert changed != library and len(generated) == 2
+    garbage = tmp_path / "garbage"
+    garbage.write_bytes(b"\x7fELF not a library" * 10)
+    os.replace(garbage, library)
+    assert not is_verified(library)
+    assert nlp_library.nlp_library("cfb_test_nlp", _tiny_nlp()) == library and len(generated) == 3
+    assert is_verified(library)
+
+
+def test_a_generated_source_needs_an_identity():
+    with pytest.raises(TypeError, match="identity"):
+        compile_source("cfb_test_lazy", lambda: "int f(void) { return 0; }")
