@@ -8,8 +8,9 @@ Run: python benchmarks/bench_optimize.py [--skip-scan] [--out DIR] [--ga-loop-on
    GA 260 x <= 3500 + IPOPT, selection and comparison), wall time.
 3. GA only versus GA + IPOPT: J reached and evaluations used, for the paper's GA and for the quick GA.
 4. Per-generation overhead of the GA loop (CPU time outside the evaluator): ArrayGA with its compiled
-   generation kernel (now), with the lean numpy operators, before them (``ga_before.py``, pymoo's
-   operators; all three the same search) and pymoo's stock GA.
+   generation kernel drawing its own numbers (now), the kernel before that (numpy drew the numbers,
+   ``ga_before.py``), the lean numpy operators, before them (``ga_before.py``, pymoo's operators; all
+   four the same search) and pymoo's stock GA.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from ga_before import ArrayGABefore
+from ga_before import ArrayGABefore, ArrayGAKernelBefore
 
 from cfb_pin.model.design import TABLE_II
 from cfb_pin.model.evaluator import BatchEvaluator, evaluate
@@ -122,6 +123,7 @@ def ga_overhead(problem: Problem, generations: int = 200, rounds: int = 3) -> No
             for label, cls, kernel in (
                 ("ArrayGA before (pymoo operators)", ArrayGABefore, "off"),
                 ("ArrayGA, lean numpy operators", ga_module.ArrayGA, "off"),
+                ("ArrayGA, compiled kernel, numpy draws", ArrayGAKernelBefore, "on"),
                 ("ArrayGA, compiled kernel (now)", ga_module.ArrayGA, "on"),
             ):
                 original, ga_module.ArrayGA = ga_module.ArrayGA, cls

@@ -1,6 +1,7 @@
 """Genetic search over the design box: a pymoo problem, a lean array GA and a stall termination (MODEL.md s. 9).
 
-The three pieces follow pymoo's separation and are joined by one :func:`pymoo.optimize.minimize` call:
+The three pieces follow pymoo's separation and are joined as :func:`pymoo.optimize.minimize` joins them
+(``setup``, then ``next`` until the termination; :func:`run_ga` skips only pymoo's ``Result``):
 
 - :class:`DesignProblem` (a pymoo ``Problem``) evaluates whole populations with the compiled
   :class:`~cfb_pin.model.evaluator.BatchEvaluator`: ``F`` is the objective J, ``G`` the ten feasibility margins.
@@ -10,7 +11,7 @@ The three pieces follow pymoo's separation and are joined by one :func:`pymoo.op
   compiled kernel (:mod:`cfb_pin.optim.ga.kernel`; the lean numpy operators of
   :mod:`cfb_pin.optim.ga.operators` without a compiler), both drawing the same numbers and giving the
   same children as pymoo's ``cross_sbx``/``mut_pm``. pymoo's stock ``GA`` spends 20-30 ms per generation
-  of 260 on its bookkeeping against ~0.5 ms here, while the compiled evaluation takes ~2 ms
+  of 260 on its bookkeeping against ~0.2 ms here, while the compiled evaluation takes ~2 ms
   (``benchmarks/bench_optimize.py``); with pymoo's loop the paper's 3500 generations would take about
   a minute and a half instead of ~9 s.
 - :class:`StallTermination` (a pymoo ``Termination``) stops when the best feasible J changed by less

@@ -16,7 +16,7 @@ from ..checkpoint import load_checkpoint, save_checkpoint
 from ..settings import GASettings
 from .kernel import load_kernel
 from .operators import offspring, survivors
-from .problem import DesignProblem
+from .problem import DesignProblem, total_violation
 
 __all__ = ["ArrayGA", "OPERATORS"]
 
@@ -145,12 +145,10 @@ class ArrayGA(Algorithm):
         if not self.is_initialized:
             self._initialize()
             X = self._sample()
+            self._survive(X, *self._evaluate(X))
         else:
             X = self._offspring()
-        F, G = self._evaluate(X)
-        if self.is_initialized:
-            X, F, G = (np.concatenate(pair) for pair in ((self.X, X), (self.F, F), (self.G, G)))
-        self._survive(X, F, G)
+            self._survive_children(X, *self._evaluate(X))
         self.is_initialized = True
         self._post_advance()
 
@@ -232,8 +230,20 @@ class ArrayGA(Algorithm):
 
     def _survive(self, X, F, G) -> None:
         # Rank: unique designs first, then feasibility first (CV), then J; stable for reproducibility.
+        keep = self.settings.population
         if self.kernel is not None:
-            order, CV = self.kernel.survivors(X, F, G, self.settings.population)
-        else:
-            order, CV = survivors(X, F, G, self.settings.population, pymoo=self.operators == "pymoo")
+            self.X, self.F, self.G, self.CV = self.kernel.survive(keep, X, F, G, CV=total_violation(G))
+            return
+        order, CV = survivors(X, F, G, keep, pymoo=self.operators == "pymoo")
         self.X, self.F, self.G, self.CV = X[order], F[order], G[order], CV[order]
+
+    def _survive_children(self, X, F, G) -> None:
+        """Survival of the population and its children (X, F, G): :meth:`_survive` of their concatenation."""
+        if self.kernel is None:
+            self._survive(*(np.concatenate(pair) for pair in ((self.X, X), (self.F, F), (self.G, G))))
+            return
+        parents = (self.X, self.F, self.G, self.CV)
+        if self._generation is not None and X is self._generation.children:  # buffers and addresses kept
+            self.X, self.F, self.G, self.CV = self._generation.survive(parents, F, G)
+        else:
+            self.X, self.F, self.G, self.CV = self.kernel.survive(self.settings.population, X, F, G, parents=parents)

@@ -1,4 +1,4 @@
-"""run_ga: the problem, the algorithm and the termination joined by one pymoo ``minimize`` call; GAResult."""
+"""run_ga: the problem, the algorithm and the termination joined as pymoo's ``minimize`` joins them; GAResult."""
 
 from __future__ import annotations
 
@@ -11,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 from pymoo.core.callback import Callback
-from pymoo.optimize import minimize
 
 from ...errors import ConfigError
 from ...io.atomic import json_ready
@@ -186,14 +185,10 @@ def run_ga(
     )
     start = time.perf_counter()
     try:
-        minimize(
-            pymoo_problem,
-            algorithm,
-            make_termination(settings),
-            seed=int(seed),
-            copy_algorithm=False,
-            copy_termination=False,
-        )
+        # what pymoo's minimize does, without building its Result (a Population of the final designs) nobody reads
+        algorithm.setup(pymoo_problem, termination=make_termination(settings), seed=int(seed))
+        while algorithm.has_next():
+            algorithm.next()
     finally:
         if bar is not None:
             bar.close()
