@@ -1,6 +1,6 @@
 """Setup and solve times of the IPOPT polishing NLP: the SX NLP (symbolic Hessian each process) vs the compiled library.
 
-Run: python benchmarks/bench_polish.py [--cold] [--repeats N]
+Run: python benchmarks/bench_polish.py [--cold] [--repeats N] [--robust]
 
 The paper problem (200 samples, weights 0.9/0/0.1), from three fixed starts. Old: ``design_nlp(...,
 compiled=False)``, CasADi builds the Hessian of the Lagrangian and the Jacobian on the SX graph (the per-sample
@@ -8,6 +8,8 @@ function inlined) and IPOPT runs them on CasADi's virtual machine. New: the MX g
 built, its serialized form finds the compiled library in the cache and IPOPT calls the compiled functions.
 ``--cold`` builds the library in an empty temporary cache first (the one-time cost: CasADi's derivatives,
 C generation, the compiler). Setup times are the best of ``--repeats`` (wall and CPU), solves the best of 3.
+``--robust``: also the robust NLP (``--robust``'s IPOPT step: 32 as-built scenarios, limited-memory Hessian)
+from Table II, old (SX scenario functions on CasADi's VM) and new (the compiled library), one run each.
 """
 
 from __future__ import annotations
@@ -71,10 +73,41 @@ def _cold(problem: Problem, settings: PolishSettings) -> None:
     print(f"  new, cold (empty cache: derivatives, C, compiler): {wall:.2f} s wall, {cpu:.2f} s CPU (this process)")
 
 
+def _robust(problem: Problem) -> None:
+    from cfb_pin.asbuilt.tolerances import DEFAULT_TOLERANCES
+    from cfb_pin.model.evaluator import BatchEvaluator
+    from cfb_pin.optim import robust_nlp
+    from cfb_pin.optim.robust import RobustEvaluator, RobustSettings
+
+    print("\nrobust NLP (32 scenarios x 200 samples, L-BFGS), robust_polish from Table II, one run each")
+    settings, polish = RobustSettings(), PolishSettings()
+    robust_nlp._solver(problem.workspace, settings, polish, False)  # the library in the cache
+    original, results = robust_nlp._solver, {}
+    with BatchEvaluator(problem, threads=1) as evaluator:
+        robust = RobustEvaluator(evaluator, DEFAULT_TOLERANCES, settings)
+        for label, compiled in (("old: SX, CasADi VM", False), ("new: compiled library", True)):
+            start, start_cpu = time.perf_counter(), time.process_time()
+            original.__wrapped__(problem.workspace, settings, polish, False, compiled)
+            setup, setup_cpu = time.perf_counter() - start, time.process_time() - start_cpu
+            robust_nlp._solver = lambda *args, c=compiled: original(*args, compiled=c)
+            try:
+                result = robust_nlp.robust_polish(robust, TABLE_II.to_array())
+            finally:
+                robust_nlp._solver = original
+            results[label] = result
+            print(
+                f"  {label:24s} setup {setup:6.3f} s wall, {setup_cpu:6.3f} s CPU; solve {result.seconds:6.2f} s, "
+                f"{result.iterations} iterations, {result.status}, J {result.J:.15g}"
+            )
+    old, new = results.values()
+    print(f"  solve ratio old/new: {old.seconds / new.seconds:.1f}x; max |dx| {np.max(np.abs(old.x - new.x)):.1e} mm")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cold", action="store_true", help="also build the library in an empty cache (~15-30 s)")
     parser.add_argument("--repeats", type=int, default=3, help="setups per route (best of)")
+    parser.add_argument("--robust", action="store_true", help="also the robust NLP (about a minute)")
     args = parser.parse_args()
     problem, settings = Problem(), PolishSettings()
     print(f"IPOPT polishing NLP, paper problem ({problem.workspace.samples} samples), {os.cpu_count()} cores")
@@ -94,6 +127,8 @@ def main() -> None:
     for name, a, b in zip(STARTS, new, old):
         dx = float(np.max(np.abs(np.asarray(a[4]) - np.asarray(b[4]))))
         print(f"    {name:26s} {a[2]} / {b[2]}, f {a[3]:.15g} / {b[3]:.15g}, max |dz| {dx:.1e}")
+    if args.robust:
+        _robust(problem)
 
 
 if __name__ == "__main__":

@@ -11,13 +11,11 @@ epsilon-constraint points (:mod:`cfb_pin.optim.epsilon`).
 from __future__ import annotations
 
 import functools
-import warnings
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
-from ..model._codegen import CompilerWarning, find_compiler
 from ..model.design import N_PARAMETERS
 from ..model.geometry import installation, pose, unpack
 from ..model.mass_properties import gear_hole_margin
@@ -25,7 +23,7 @@ from ..model.objective import CONSTRAINT_NAMES, LEAN_SAMPLE_OUTPUTS, METRIC_NAME
 from ..model.problem import PROBLEM_PARAMETER_NAMES
 from ..model.problem import problem_parameter as _param
 from ..model.target import Workspace
-from .nlp_library import load_nlp, nlp_library
+from .nlp_library import compiled_nlpsol
 from .settings import PolishSettings
 
 __all__ = ["SMOOTH_CONSTRAINT_GROUPS", "NLP_METRICS", "smooth_constraints", "design_nlp", "bounded_nlp"]
@@ -194,32 +192,16 @@ def design_nlp(
     rebuild the symbolic Hessian; without a working compiler, or with ``compiled=False``, CasADi builds them
     on the SX graph (the per-sample function inlined) and runs them on its virtual machine.
     """
-    name = "cfb_bounded" if bounded else "cfb_polish"
+    name, options = "cfb_bounded" if bounded else "cfb_polish", _ipopt_options(settings)
     if compiled:
-        loaded = _compiled_nlp(workspace, settings, name, band, minimax, bounded)
+        graph = _graph(workspace, band, minimax, bounded, ca.MX)
+        variant = f"{name}{'_band' if band else ''}{'_minimax' if minimax else ''}_{workspace.samples}"
+        loaded = compiled_nlpsol(variant, name, graph.nlp, options, (graph.constraints, graph.kkt))
         if loaded is not None:
-            return loaded
+            solver, (constraints, kkt) = loaded
+            return solver, constraints, graph.groups, kkt
     graph = _graph(workspace, band, minimax, bounded, ca.SX)
-    solver = ca.nlpsol(name, "ipopt", graph.nlp, _ipopt_options(settings))
-    return solver, graph.constraints, graph.groups, graph.kkt
-
-
-def _compiled_nlp(workspace, settings, name, band, minimax, bounded):
-    """:func:`design_nlp`'s tuple from the cached NLP library, or None (no compiler, or it failed: a warning)."""
-    if find_compiler() is None:
-        return None
-    graph = _graph(workspace, band, minimax, bounded, ca.MX)
-    variant = f"{name}{'_band' if band else ''}{'_minimax' if minimax else ''}_{workspace.samples}"
-    library = nlp_library(variant, graph.nlp, (graph.constraints, graph.kkt))
-    if library is None:
-        warnings.warn(
-            f"Compiling the NLP {variant} failed; IPOPT's functions run on CasADi's virtual machine",
-            CompilerWarning,
-            stacklevel=3,
-        )
-        return None
-    solver, (constraints, kkt) = load_nlp(library, name, _ipopt_options(settings), ("cfb_polish_g", "cfb_kkt"))
-    return solver, constraints, graph.groups, kkt
+    return ca.nlpsol(name, "ipopt", graph.nlp, options), graph.constraints, graph.groups, graph.kkt
 
 
 def bounded_nlp(workspace: Workspace, settings: PolishSettings | None = None, band: bool = False):

@@ -13,15 +13,17 @@ from __future__ import annotations
 
 import os
 import tempfile
+import warnings
 from pathlib import Path
 
 import casadi as ca
 
-from ..model._codegen import compile_source
+from ..model._codegen import CompilerWarning, compile_source, find_compiler
 
-__all__ = ["LIBRARY_FORMAT", "NLP_FLAGS", "NLP_FUNCTIONS", "load_nlp", "nlp_library"]
+__all__ = ["LIBRARY_FORMAT", "NLP_FLAGS", "NLP_FUNCTIONS", "compiled_nlpsol", "load_nlp", "nlp_library"]
 
-#: The functions ``nlpsol`` asks its NLP for (IPOPT with exact Hessian), generated beside the NLP ``nlp``.
+#: The functions ``nlpsol`` asks its NLP for (IPOPT with exact Hessian), generated beside the NLP ``nlp``;
+#: with IPOPT's limited-memory Hessian all but ``nlp_hess_l``.
 NLP_FUNCTIONS = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l", "nlp_grad")
 #: Compiler flags of NLP libraries: -Og compiles ~2x faster than -O1 and runs as fast on these graphs.
 NLP_FLAGS = ("-Og", "-fno-math-errno", "-fPIC", "-shared")
@@ -33,33 +35,43 @@ def _oracle(nlp: dict) -> ca.Function:
     return ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]], ["x", "p"], ["f", "g"])
 
 
-def _generate(nlp: dict, extra) -> str:
-    """C source of the NLP ``nlp``, :data:`NLP_FUNCTIONS` (CasADi's symbolic derivatives) and ``extra``."""
+def _functions(exact_hessian: bool) -> tuple[str, ...]:
+    return NLP_FUNCTIONS if exact_hessian else tuple(name for name in NLP_FUNCTIONS if name != "nlp_hess_l")
+
+
+def _generate(nlp: dict, extra, exact_hessian: bool) -> str:
+    """C source of the NLP ``nlp``, its :data:`NLP_FUNCTIONS` (CasADi's symbolic derivatives) and ``extra``."""
     oracle = _oracle(nlp)
     options = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"}
+    if not exact_hessian:
+        options["ipopt.hessian_approximation"] = "limited-memory"
     solver = ca.nlpsol("cfb_nlp_generator", "ipopt", oracle, options)
     generator = ca.CodeGenerator("cfb_nlp.c", {"with_header": False, "mex": False})
-    for function in (oracle, *(solver.get_function(name) for name in NLP_FUNCTIONS), *extra):
+    for function in (oracle, *(solver.get_function(name) for name in _functions(exact_hessian)), *extra):
         generator.add(function)
     with tempfile.TemporaryDirectory(prefix="cfb_pin_nlp_") as tmp:
         return Path(generator.generate(tmp + os.sep)).read_text()
 
 
-def nlp_library(name: str, nlp: dict, extra=(), *, use_cache: bool = True) -> Path | None:
+def nlp_library(name: str, nlp: dict, extra=(), *, exact_hessian: bool = True, use_cache: bool = True) -> Path | None:
     """The compiled library of ``nlp`` (built on first use, then found in the cache), or None.
 
     Args:
         name: Library name (a prefix of the cached file's name).
         nlp: {"x", "p", "f", "g"} of MX expressions (SX works too, with the per-sample work inlined).
         extra: More CasADi functions of the same graph to compile into the library (loaded by name).
+        exact_hessian: Generate the Hessian of the Lagrangian (False: for IPOPT's limited-memory
+            approximation, ``ipopt.hessian_approximation = "limited-memory"`` in the solver's options).
         use_cache: Reuse (and store) the library in the compile cache.
 
     Returns:
         The library's path; None when there is no compiler or it rejects the code (the caller then
         builds the NLP on CasADi's virtual machine).
     """
-    identity = "\n".join([LIBRARY_FORMAT, *NLP_FUNCTIONS, _oracle(nlp).serialize(), *(f.serialize() for f in extra)])
-    return compile_source(name, lambda: _generate(nlp, extra), NLP_FLAGS, use_cache=use_cache, identity=identity)
+    functions = _functions(exact_hessian)
+    identity = "\n".join([LIBRARY_FORMAT, *functions, _oracle(nlp).serialize(), *(f.serialize() for f in extra)])
+    source = lambda: _generate(nlp, extra, exact_hessian)  # noqa: E731 (called only when the library is built)
+    return compile_source(name, source, NLP_FLAGS, use_cache=use_cache, identity=identity)
 
 
 def load_nlp(library: Path, name: str, options: dict, extra=()) -> tuple[ca.Function, tuple]:
@@ -73,3 +85,31 @@ def load_nlp(library: Path, name: str, options: dict, extra=()) -> tuple[ca.Func
     """
     solver = ca.nlpsol(name, "ipopt", ca.external("nlp", str(library)), options)
     return solver, tuple(ca.external(function, str(library)) for function in extra)
+
+
+def compiled_nlpsol(library_name: str, name: str, nlp: dict, options: dict, extra=(), *, exact_hessian: bool = True):
+    """IPOPT from the compiled library of ``nlp``, and its ``extra`` functions, or None for CasADi's own route.
+
+    Args:
+        library_name: Library name (the NLP's variant: it prefixes the cached file's name).
+        name: The solver's name.
+        nlp: {"x", "p", "f", "g"} of MX expressions, as :func:`nlp_library` takes it.
+        options: ``nlpsol`` options.
+        extra: More functions of the same graph to compile and load (by their names).
+        exact_hessian: See :func:`nlp_library`.
+
+    Returns:
+        (solver, extra functions); None without a compiler (silently) or when compiling failed (with a
+        :class:`~cfb_pin.model._codegen.CompilerWarning`): the caller builds the NLP on CasADi's virtual machine.
+    """
+    if find_compiler() is None:
+        return None
+    library = nlp_library(library_name, nlp, extra, exact_hessian=exact_hessian)
+    if library is None:
+        warnings.warn(
+            f"Compiling the NLP {library_name} failed; IPOPT's functions run on CasADi's virtual machine",
+            CompilerWarning,
+            stacklevel=3,
+        )
+        return None
+    return load_nlp(library, name, options, tuple(function.name() for function in extra))

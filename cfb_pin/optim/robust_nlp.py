@@ -15,6 +15,7 @@ from ..model.objective import CONSTRAINT_NAMES, LEAN_SAMPLE_OUTPUTS, METRIC_NAME
 from ..model.problem import PROBLEM_PARAMETER_NAMES, Problem
 from ..model.target import Workspace
 from .nlp import smooth_constraints
+from .nlp_library import compiled_nlpsol
 from .robust import RobustEvaluator, RobustSettings
 from .settings import PolishSettings
 
@@ -22,12 +23,15 @@ __all__ = ["RobustPolish", "robust_polish"]
 
 
 @functools.lru_cache(maxsize=8)
-def _scenario_function(workspace: Workspace, sharpness: float) -> ca.Function:
-    """SX (x, params, reference, delta) -> [E_T; smooth maxima of the working groups; installation margins]."""
-    x = ca.SX.sym("x", N_PARAMETERS)
-    params = ca.SX.sym("params", len(PROBLEM_PARAMETER_NAMES))
-    reference = ca.SX.sym("reference", workspace.samples)
-    delta = ca.SX.sym("delta")
+def _scenario_function(workspace: Workspace, sharpness: float, symbol=ca.SX) -> ca.Function:
+    """(x, params, reference, delta) -> [E_T; smooth maxima of the working groups; installation margins].
+
+    ``symbol``: ca.SX (the per-sample function inlined) or ca.MX (mapped: the graph of the compiled NLP).
+    """
+    x = symbol.sym("x", N_PARAMETERS)
+    params = symbol.sym("params", len(PROBLEM_PARAMETER_NAMES))
+    reference = symbol.sym("reference", workspace.samples)
+    delta = symbol.sym("delta")
     metrics, margins, per_sample = design_metrics(
         x, ca.DM.zeros(3), params, reference, workspace.flexions(), free_length_offset=delta
     )
@@ -49,11 +53,11 @@ def _scenario_function(workspace: Workspace, sharpness: float) -> ca.Function:
 
 
 @functools.lru_cache(maxsize=8)
-def _nominal_function(workspace: Workspace, band: bool) -> ca.Function:
-    """SX (x, params, reference) -> [J_I; J_M; smooth nominal constraint rows] (the design rules, as in polish)."""
-    x = ca.SX.sym("x", N_PARAMETERS)
-    params = ca.SX.sym("params", len(PROBLEM_PARAMETER_NAMES))
-    reference = ca.SX.sym("reference", workspace.samples)
+def _nominal_function(workspace: Workspace, band: bool, symbol=ca.SX) -> ca.Function:
+    """(x, params, reference) -> [J_I; J_M; smooth nominal constraint rows] (the design rules, as in polish)."""
+    x = symbol.sym("x", N_PARAMETERS)
+    params = symbol.sym("params", len(PROBLEM_PARAMETER_NAMES))
+    reference = symbol.sym("reference", workspace.samples)
     metrics, _, per_sample = design_metrics(x, ca.DM.zeros(3), params, reference, workspace.flexions())
     g, _ = smooth_constraints(x, params, per_sample, reference if band else None)
     return ca.Function(
@@ -80,10 +84,9 @@ def _cvar(errors, level: float, s: int, tag: str):
     return value, [t, slack.T], [(errors - t - slack).T], [-np.inf] + [0.0] * s
 
 
-@functools.lru_cache(maxsize=4)
-def _solver(workspace: Workspace, settings: RobustSettings, polish: PolishSettings, band: bool):
-    """IPOPT of the robust problem; parameters (weights, params, reference, lower, span, half widths, unit,
-    1/max|tau_ref|)."""
+def _robust_nlp(workspace: Workspace, settings: RobustSettings, band: bool, symbol=ca.SX) -> tuple[dict, list]:
+    """The robust NLP ({"x", "p", "f", "g"}, MX) and the lower bounds of its extra variables; ``symbol``: the
+    symbol type of the scenario and nominal functions (ca.SX: inlined samples, ca.MX: mapped)."""
     s = settings.scenarios
     z = ca.MX.sym("z", N_PARAMETERS)
     weights, params = ca.MX.sym("w", 3), ca.MX.sym("params", len(PROBLEM_PARAMETER_NAMES))
@@ -92,9 +95,9 @@ def _solver(workspace: Workspace, settings: RobustSettings, polish: PolishSettin
     half, unit, scale = ca.MX.sym("half", 12), ca.MX.sym("unit", 12, s), ca.MX.sym("scale")
     x = lower + span * z
     rows, deltas = as_built_function().map(s)(ca.repmat(x, 1, s), half, unit)
-    scenario = _scenario_function(workspace, settings.sharpness).map(s)(rows, params, reference, deltas)
+    scenario = _scenario_function(workspace, settings.sharpness, symbol).map(s)(rows, params, reference, deltas)
     errors = scenario[0, :]
-    nominal = _nominal_function(workspace, band)(x, params, reference)
+    nominal = _nominal_function(workspace, band, symbol)(x, params, reference)
     term, variables, rows_g, lbx = _measure_terms(errors, settings, s)
     f = weights[0] * term * scale + weights[1] * nominal[0] + weights[2] * nominal[1]
     g = [nominal[2:], ca.vec(scenario[1:, :].T)] + rows_g
@@ -108,6 +111,18 @@ def _solver(workspace: Workspace, settings: RobustSettings, polish: PolishSettin
         "f": f,
         "g": ca.vertcat(*g),
     }
+    return nlp, lbx
+
+
+@functools.lru_cache(maxsize=4)
+def _solver(workspace: Workspace, settings: RobustSettings, polish: PolishSettings, band: bool, compiled: bool = True):
+    """IPOPT of the robust problem; parameters (weights, params, reference, lower, span, half widths, unit,
+    1/max|tau_ref|).
+
+    ``compiled`` (default): the NLP's functions come from a compiled, cached library of the MX graph
+    (:mod:`cfb_pin.optim.nlp_library`); without a working compiler (or ``compiled=False``) CasADi's virtual
+    machine evaluates the graph with the SX scenario and nominal functions.
+    """
     options = {
         "print_time": False,
         "ipopt.print_level": 0,
@@ -119,6 +134,13 @@ def _solver(workspace: Workspace, settings: RobustSettings, polish: PolishSettin
         "ipopt.hessian_approximation": "limited-memory",
         "ipopt.mu_strategy": "adaptive",
     }
+    if compiled:
+        nlp, lbx = _robust_nlp(workspace, settings, band, ca.MX)
+        name = f"cfb_robust_{settings.scenarios}_{workspace.samples}"
+        loaded = compiled_nlpsol(name, "cfb_robust", nlp, options, exact_hessian=False)
+        if loaded is not None:
+            return loaded[0], np.array(lbx, dtype=float)
+    nlp, lbx = _robust_nlp(workspace, settings, band, ca.SX)
     return ca.nlpsol("cfb_robust", "ipopt", nlp, options), np.array(lbx, dtype=float)
 
 

@@ -8,13 +8,14 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from cfb_pin.asbuilt.tolerances import DEFAULT_TOLERANCES
 from cfb_pin.model._codegen import CompilerWarning, compile_source
 from cfb_pin.model._libcache import is_verified
 from cfb_pin.model.design import TABLE_II
 from cfb_pin.model.problem import Fit
-from cfb_pin.optim import nlp as nlp_module
-from cfb_pin.optim import nlp_library
+from cfb_pin.optim import nlp_library, robust_nlp
 from cfb_pin.optim.nlp import NLP_METRICS, design_nlp
+from cfb_pin.optim.robust import RobustEvaluator, RobustSettings
 from cfb_pin.optim.settings import PolishSettings
 
 #: (band, minimax, bounded): the polishing NLP, with a torque band, the minimax epigraph, the bounded NLP.
@@ -103,14 +104,14 @@ def test_compiled_and_sx_ipopt_runs_agree(small_problem, band, minimax, bounded)
 
 
 def test_without_a_compiler_the_sx_nlp_is_used(small_problem, monkeypatch):
-    monkeypatch.setattr(nlp_module, "find_compiler", lambda: None)
+    monkeypatch.setattr(nlp_library, "find_compiler", lambda: None)
     solver, constraints, _, kkt = design_nlp(small_problem.workspace, PolishSettings(max_iterations=123))
     assert constraints.class_name() == kkt.class_name() == "SXFunction"
     assert not solver.get_function("nlp_hess_l").is_a("External", True)
 
 
 def test_a_failed_compile_warns_and_uses_the_sx_nlp(small_problem, monkeypatch):
-    monkeypatch.setattr(nlp_module, "nlp_library", lambda *args, **kwargs: None)
+    monkeypatch.setattr(nlp_library, "nlp_library", lambda *args, **kwargs: None)
     with pytest.warns(CompilerWarning, match="virtual machine"):
         _, constraints, _, _ = design_nlp(small_problem.workspace, PolishSettings(max_iterations=124))
     assert constraints.class_name() == "SXFunction"
@@ -154,3 +155,38 @@ def test_the_library_is_found_from_the_graph_rebuilt_when_damaged_and_new_when_t
 def test_a_generated_source_needs_an_identity():
     with pytest.raises(TypeError, match="identity"):
         compile_source("cfb_test_lazy", lambda: "int f(void) { return 0; }")
+
+
+@pytest.mark.parametrize(
+    "settings",
+    [
+        RobustSettings(scenarios=8, measure="mean_std"),
+        RobustSettings(scenarios=8, measure="quantile", quantile=0.75, min_yield=0.75),
+    ],
+)
+def test_the_compiled_robust_nlp_equals_the_sx_one(small_evaluator, small_problem, settings, monkeypatch):
+    """Its functions at random points, and robust_polish's result (design, J, status, iterations)."""
+    polish_settings = PolishSettings()
+    new, lbx = robust_nlp._solver(small_problem.workspace, settings, polish_settings, False)
+    old, lbx_old = robust_nlp._solver(small_problem.workspace, settings, polish_settings, False, False)
+    assert new.get_function("nlp_jac_g").is_a("External", True) and np.array_equal(lbx, lbx_old)
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        x = rng.random(new.size1_in("x0")) * np.concatenate([np.ones(11), np.full(lbx.size, 0.1)])
+        p = rng.random(new.size1_in("p")) + 0.5
+        for name in ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g"):
+            pairs = zip(new.get_function(name).call([x, p]), old.get_function(name).call([x, p]))
+            for k, (a, b) in enumerate(pairs):
+                _close(a, b, f"robust {name} output {k}")
+    robust = RobustEvaluator(small_evaluator, DEFAULT_TOLERANCES, settings)
+    compiled = robust_nlp.robust_polish(robust, TABLE_II.to_array())
+    original = robust_nlp._solver
+    monkeypatch.setattr(robust_nlp, "_solver", lambda *args: original(*args, compiled=False))
+    reference = robust_nlp.robust_polish(robust, TABLE_II.to_array())
+    assert (compiled.status, compiled.iterations, compiled.accepted) == (
+        reference.status,
+        reference.iterations,
+        reference.accepted,
+    )
+    assert compiled.J == pytest.approx(reference.J, rel=1e-12)
+    np.testing.assert_allclose(compiled.x, reference.x, rtol=1e-9, atol=1e-10)
