@@ -4,7 +4,8 @@ Two kinds of library evaluate a function over the rows of a population, both cal
 (which releases the GIL, so threads run on all cores): CasADi's scalar code with a small batch driver
 (``<name>_batch``, one row at a time), and the batch-major SIMD code of :mod:`cfb_pin.model._simd`
 (``<name>_simd``, a vector of rows at a time). The cache lives in ``$CFB_PIN_CACHE`` (default
-``~/.cache/cfb_pin``), keyed by a hash of the C source (which fixes the vector width), the package and
+``~/.cache/cfb_pin``), keyed by a hash of the C source (which fixes the vector width; or of a text that
+determines a generated source, such as a serialized CasADi graph: :func:`compile_source`), the package and
 CasADi versions, the compiler and its flags (which fix the instruction set), so a changed model never
 loads stale code; each library's SHA-256 is recorded beside it and a library that does not match it (a
 damaged or foreign file) is rebuilt, never loaded (:mod:`cfb_pin.model._libcache`). Where no compiler
