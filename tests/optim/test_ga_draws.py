@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from cfb_pin.optim.ga import GASettings, kernel, run_ga
+from cfb_pin.optim.ga.algorithm import ArrayGA
 from cfb_pin.optim.ga.kernel import _CHECKED_BOUNDS, same_state
 from cfb_pin.optim.ga.operators import first_occurrences, offspring
 from cfb_pin.optim.ga.problem import total_violation
@@ -169,3 +170,26 @@ def test_runs_with_the_kernels_draws_equal_runs_with_numpys(small_problem, small
     np.testing.assert_array_equal(runs[0].population, runs[1].population)
     np.testing.assert_array_equal(runs[0].best_history, runs[1].best_history)
     assert runs[0].evaluations == runs[1].evaluations
+
+
+def test_survivors_are_new_arrays_every_generation(small_problem, small_evaluator, compiled, monkeypatch):
+    # an odd population (the last mating's second child dropped), the kernel's run against the numpy operators';
+    # arrays kept from earlier generations are never written again
+    kept, original = [], ArrayGA._post_advance
+
+    def keep(algorithm):
+        kept.append((algorithm.X, algorithm.X.copy(), algorithm.CV, algorithm.CV.copy()))
+        original(algorithm)
+
+    monkeypatch.setattr(ArrayGA, "_post_advance", keep)
+    settings = GASettings(population=61, generations=30, stall_generations=30)
+    runs = []
+    for switch in ("on", "off"):
+        monkeypatch.setenv("CFB_PIN_GA_KERNEL", switch)
+        runs.append(run_ga(small_problem, settings=settings, seed=4, evaluator=small_evaluator))
+    np.testing.assert_array_equal(runs[0].population, runs[1].population)
+    np.testing.assert_array_equal(runs[0].best_history, runs[1].best_history)
+    assert len(kept) == 60
+    for X, X_then, CV, CV_then in kept:
+        np.testing.assert_array_equal(X, X_then)
+        np.testing.assert_array_equal(CV, CV_then)
