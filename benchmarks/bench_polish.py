@@ -66,11 +66,16 @@ def _cold(problem: Problem, settings: PolishSettings) -> None:
     previous = os.environ.get("CFB_PIN_CACHE")
     with tempfile.TemporaryDirectory(prefix="cfb_bench_polish_") as cache:
         os.environ["CFB_PIN_CACHE"] = cache
+        children = os.times().children_user + os.times().children_system
         try:
             wall, cpu, _ = _setup(problem, settings, True, 1)
         finally:
             os.environ.pop("CFB_PIN_CACHE") if previous is None else os.environ.update(CFB_PIN_CACHE=previous)
-    print(f"  new, cold (empty cache: derivatives, C, compiler): {wall:.2f} s wall, {cpu:.2f} s CPU (this process)")
+        compiler = os.times().children_user + os.times().children_system - children
+    print(
+        f"  new, cold (empty cache: derivatives, C, compiler): {wall:.2f} s wall, "
+        f"{cpu:.2f} s CPU in this process + {compiler:.2f} s CPU in the compiler"
+    )
 
 
 def _robust(problem: Problem) -> None:
