@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
+from pathlib import Path
 
-__all__ = ["file_sha256", "json_digest"]
+__all__ = ["file_sha256", "json_digest", "source_digest"]
 
 
 def file_sha256(path: str | os.PathLike) -> str:
@@ -28,3 +30,17 @@ def json_digest(document, length: int = 16) -> str:
     ``document`` must be JSON-ready (see :func:`cfb_pin.io.atomic.json_ready`).
     """
     return hashlib.sha256(json.dumps(document, sort_keys=True).encode()).hexdigest()[:length]
+
+
+@functools.cache
+def source_digest() -> str:
+    """Hex SHA-256 of every source file of the installed package (``*.py`` and ``*.c``, by relative path).
+
+    What the code generators produce is a function of these files (and of the library versions callers add),
+    so a cache keyed by it never serves code generated from other sources. Computed once per process.
+    """
+    root = Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for path in sorted(p for p in root.rglob("*") if p.suffix in (".py", ".c") and p.is_file()):
+        digest.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()

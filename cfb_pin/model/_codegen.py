@@ -8,7 +8,9 @@ Two kinds of library evaluate a function over the rows of a population, both cal
 determines a generated source, such as a serialized CasADi graph: :func:`compile_source`), the package and
 CasADi versions, the compiler and its flags (which fix the instruction set), so a changed model never
 loads stale code; each library's SHA-256 is recorded beside it and a library that does not match it (a
-damaged or foreign file) is rebuilt, never loaded (:mod:`cfb_pin.model._libcache`). Where no compiler
+damaged or foreign file) is rebuilt, never loaded (:mod:`cfb_pin.model._libcache`). A SIMD library is also
+recorded under its recipe (the package's sources, versions, compiler and target), so a warm start loads it
+without building the graph it is generated from (:func:`compile_simd_from_recipe`). Where no compiler
 works, callers fall back to CasADi's virtual machine with a
 :class:`CompilerWarning`.
 """
@@ -23,13 +25,15 @@ import socket
 import subprocess
 import tempfile
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from ._libcache import is_verified, library_folder, store_library
+from .._digest import source_digest
+from ._libcache import is_verified, library_folder, record_library, recorded_library, store_library
 from ._simd import UnsupportedOperation, VectorTarget, simd_source, vector_target
 
 __all__ = [
@@ -38,6 +42,7 @@ __all__ = [
     "cache_dir",
     "compile_function",
     "compile_simd",
+    "compile_simd_from_recipe",
     "compile_source",
     "find_compiler",
 ]
@@ -98,14 +103,15 @@ class CompiledFunction:
 
     Attributes:
         function: The CasADi function the library evaluates (for CasADi's scalar code, the
-            ``casadi.external`` of the library; for the SIMD code, the SX function it was generated from).
+            ``casadi.external`` of the library; for the SIMD code, the SX function it was generated from,
+            or None when the library was found by its recipe without building the function).
         library: Path of the shared library.
         entry: Exported batch symbol (``<name>_batch`` or ``<name>_simd``).
         width: Designs per vector (1: CasADi's scalar code, one row at a time).
         isa: Instruction set of the vector code (``"scalar"`` for CasADi's code).
     """
 
-    function: ca.Function
+    function: ca.Function | None
     library: Path
     entry: str = ""
     width: int = 1
@@ -142,7 +148,7 @@ class CompiledFunction:
         out_stride = (ctypes.c_longlong * len(outputs))(*[a.shape[1] for a in outputs])
         status = self._batch(n, in_ptr, in_stride, out_ptr, out_stride)
         if status != 0:
-            raise RuntimeError(f"compiled batch evaluation of {self.function.name()} failed (status {status})")
+            raise RuntimeError(f"compiled batch evaluation {self.entry} failed (status {status})")
 
 
 def _no_compiler_warning() -> None:
@@ -264,3 +270,45 @@ def compile_simd(
     if library is None:
         return None
     return CompiledFunction(function, library, f"{function.name()}_simd", target.width, target.isa)
+
+
+def compile_simd_from_recipe(
+    name: str, build: Callable[[], ca.Function], *, fast: bool = False, use_cache: bool = True
+) -> CompiledFunction | None:
+    """:func:`compile_simd` of ``build()``, without calling ``build`` when this recipe was compiled before.
+
+    The recipe is a digest of ``name``, the package's source files (:func:`cfb_pin._digest.source_digest`),
+    the CasADi and numpy versions, the compiler, the vector target and the flags: everything the SIMD source
+    is generated from. A warm start then costs a file read and the library's SHA-256 check instead of
+    building the CasADi graph and its C source (~1 s for the 200-sample design function). The library
+    itself is still keyed by its source (:func:`compile_simd`), so a stale recipe can only point at a library
+    that some identical source produced; a record naming a missing or mismatching library is ignored.
+
+    Args:
+        name: The name of the function ``build`` returns (it names the library and its entry point).
+        build: Returns the CasADi SX function; called only when the recipe has no verified library.
+        fast: Shared reciprocals and fused multiply-adds (see :func:`compile_simd`).
+        use_cache: Reuse (and store) the library and its recipe in :func:`cache_dir`.
+
+    Returns:
+        The compiled function (its ``function`` is None when found by the recipe), or None as
+        :func:`compile_simd`.
+    """
+    compiler = find_compiler()
+    if compiler is None:
+        return None
+    target = vector_target(compiler)
+    flags = (*SIMD_FLAGS, *target.compile_flags(fast))
+    versions = f"{source_digest()}|{ca.__version__}|{np.__version__}"
+    recipe = hashlib.sha256(f"{name}|{target.width}|{' '.join(flags)}|{compiler}|{versions}".encode()).hexdigest()[:32]
+    folder, _ = library_folder(cache_dir())
+    library = recorded_library(folder, recipe) if use_cache else None
+    if library is not None:
+        return CompiledFunction(None, library, f"{name}_simd", target.width, target.isa)
+    function = build()
+    if function.name() != name:
+        raise ValueError(f"compile_simd_from_recipe: build() returned {function.name()!r}, expected {name!r}")
+    compiled = compile_simd(function, fast=fast, target=target, use_cache=use_cache)
+    if compiled is not None and use_cache:
+        record_library(folder, recipe, compiled.library)
+    return compiled

@@ -12,9 +12,10 @@ from pathlib import Path
 from .._digest import file_sha256
 from ..errors import ConfigError
 
-__all__ = ["CacheWarning", "library_folder", "is_verified", "store_library"]
+__all__ = ["CacheWarning", "library_folder", "is_verified", "store_library", "recorded_library", "record_library"]
 
 _HASH_SUFFIX = ".sha256"
+_RECIPE_SUFFIX = ".recipe"
 _PRIVATE: list[Path] = []
 
 
@@ -103,3 +104,27 @@ def store_library(partial: Path, library: Path) -> Path:
     os.replace(partial, library)
     write_text_atomic(f"{library}{_HASH_SUFFIX}", digest + "\n")
     return library
+
+
+def recorded_library(folder: Path, recipe: str) -> Path | None:
+    """The verified library that ``recipe`` (a digest of everything its source is generated from) was built into.
+
+    The record is a text file ``<recipe>.recipe`` in ``folder`` holding the library's file name; a record
+    that names anything but a verified library of ``folder`` counts as absent (the caller regenerates).
+    """
+    try:
+        name = (folder / f"{recipe}{_RECIPE_SUFFIX}").read_text(encoding="ascii").strip()
+    except (OSError, UnicodeDecodeError):
+        return None
+    if not name.endswith(".so") or name != Path(name).name:
+        return None
+    library = folder / name
+    return library if is_verified(library) else None
+
+
+def record_library(folder: Path, recipe: str, library: Path) -> None:
+    """Record that ``recipe`` was built into ``library`` (a file of ``folder``), atomically."""
+    from ..io.atomic import write_text_atomic
+
+    if Path(library).parent.resolve() == folder.resolve():
+        write_text_atomic(folder / f"{recipe}{_RECIPE_SUFFIX}", Path(library).name + "\n")

@@ -24,6 +24,8 @@ __all__ = [
     "BatchResult",
     "BatchEvaluator",
     "design_function",
+    "design_function_name",
+    "design_input_sizes",
     "problem_inputs",
     "evaluate",
 ]
@@ -59,12 +61,29 @@ def design_function(workspace: Workspace, with_samples: bool = False) -> ca.Func
         names.append("samples")
     else:
         outputs = list(ca.cse(outputs))
-    tag = hashlib.sha1(repr(workspace).encode()).hexdigest()[:8]
-    suffix = "_full" if with_samples else ""
     symbols = {"x": x, "weights": weights, "params": params, "reference": reference, "free_length_offset": offset}
     return ca.Function(
-        f"cfb_design_{tag}{suffix}", [symbols[n] for n in DESIGN_INPUTS], outputs, list(DESIGN_INPUTS), names
-    )
+        design_function_name(workspace, with_samples), [symbols[n] for n in DESIGN_INPUTS], outputs,
+        list(DESIGN_INPUTS), names,
+    )  # fmt: skip
+
+
+def design_function_name(workspace: Workspace, with_samples: bool = False) -> str:
+    """The name of :func:`design_function` (and of its compiled library): one per workspace, without building it."""
+    tag = hashlib.sha1(repr(workspace).encode()).hexdigest()[:8]
+    return f"cfb_design_{tag}{'_full' if with_samples else ''}"
+
+
+def design_input_sizes(workspace: Workspace) -> tuple[int, ...]:
+    """The length of each input of :func:`design_function` on ``workspace``, in DESIGN_INPUTS order."""
+    sizes = {
+        "x": N_PARAMETERS,
+        "weights": 3,
+        "params": len(PROBLEM_PARAMETER_NAMES),
+        "reference": workspace.samples,
+        "free_length_offset": 1,
+    }
+    return tuple(sizes[name] for name in DESIGN_INPUTS)
 
 
 def problem_inputs(problem: Problem) -> dict[str, np.ndarray]:
@@ -196,24 +215,19 @@ def _offsets(values, n: int) -> np.ndarray:
 _COMPILED: dict[tuple, object] = {}
 
 
-def _compiled(function: ca.Function, simd: bool = True, exact: bool = True):
-    """The compiled ``function``, built or loaded from the disk cache once per process (and compiler, cache folder).
+def _compiled(workspace: Workspace, simd: bool = True, exact: bool = True):
+    """The compiled design function of ``workspace``, built or loaded from the disk cache once per process.
 
-    The SIMD library where it builds (``simd``), else CasADi's scalar code. Code generation and
-    hashing alone take ~0.2 s for the 200-sample function; evaluators for new targets on the same
-    workspace then cost nothing.
+    The SIMD library where it builds (``simd``), else CasADi's scalar code. A SIMD library compiled
+    before from the same sources is found by its recipe without building the graph (~1 s otherwise);
+    evaluators for new targets on the same workspace then cost nothing.
     """
-    key = (
-        function.name(),
-        _codegen.find_compiler(),
-        str(_codegen.cache_dir()),
-        simd,
-        exact,
-        os.environ.get("CFB_PIN_SIMD"),
-    )
+    name = design_function_name(workspace)
+    key = (name, _codegen.find_compiler(), str(_codegen.cache_dir()), simd, exact, os.environ.get("CFB_PIN_SIMD"))
     if key not in _COMPILED:
-        vector = _codegen.compile_simd(function, fast=not exact) if simd else None
-        _COMPILED[key] = vector or _codegen.compile_function(function)
+        build = functools.partial(design_function, workspace)
+        vector = _codegen.compile_simd_from_recipe(name, build, fast=not exact) if simd else None
+        _COMPILED[key] = vector or _codegen.compile_function(build())
     return _COMPILED[key]
 
 
@@ -270,12 +284,18 @@ class BatchEvaluator:
     ):
         self.problem = Problem() if problem is None else problem
         self.threads = max(1, int(threads if threads is not None else (os.cpu_count() or 1)))
-        base = design_function(self.problem.workspace)
-        self._compiled = _compiled(base, simd, exact) if compiled else None
-        self.function = base if self._compiled is None else self._compiled.function
+        self._compiled = _compiled(self.problem.workspace, simd, exact) if compiled else None
+        self._sizes = design_input_sizes(self.problem.workspace)
         self._inputs = problem_inputs(self.problem)
         self._maps: dict[int, ca.Function] = {}
         self._pool = ThreadPoolExecutor(self.threads - 1) if self.threads > 1 and self._compiled else None
+
+    @property
+    def function(self) -> ca.Function:
+        """The CasADi function evaluated (the library's, else the design function of the problem's workspace)."""
+        if self._compiled is not None and self._compiled.function is not None:
+            return self._compiled.function
+        return design_function(self.problem.workspace)
 
     @property
     def is_compiled(self) -> bool:
@@ -336,7 +356,7 @@ class BatchEvaluator:
             values[name] = np.ascontiguousarray(value, dtype=float)
         n = rows.shape[0]
         for i, name in enumerate(DESIGN_INPUTS):
-            a, size = values[name], self.function.size1_in(i)
+            a, size = values[name], self._sizes[i]
             if a.shape[-1:] != (size,) or a.ndim > 2 or (a.ndim == 2 and a.shape[0] != n):
                 raise ConfigError(
                     f"BatchEvaluator.evaluate: input {name!r} must have shape ({size},) or ({n}, "

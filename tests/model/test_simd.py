@@ -1,6 +1,7 @@
 """The batch-major SIMD code against CasADi's scalar code: every operation, every width, the fallbacks."""
 
 import ctypes
+import os
 
 import casadi as ca
 import numpy as np
@@ -152,3 +153,67 @@ def test_evaluator_without_simd_uses_the_scalar_library(small_problem):
         assert evaluator.backend == "scalar"
     with BatchEvaluator(small_problem, compiled=False) as evaluator:
         assert evaluator.backend == "vm"
+
+
+def _recipe_function(scale: float) -> ca.Function:
+    x = ca.SX.sym("x", 3)
+    return ca.Function("cfb_test_recipe", [x], [ca.vertcat(scale * ca.sin(x[0]) / x[1], ca.sqrt(x[2]))])
+
+
+def test_a_recipe_finds_the_library_without_building_the_function(monkeypatch, tmp_path):
+    monkeypatch.setenv("CFB_PIN_CACHE", str(tmp_path))
+    calls = []
+
+    def build():
+        calls.append(1)
+        return _recipe_function(2.0)
+
+    first = _codegen.compile_simd_from_recipe("cfb_test_recipe", build)
+    assert first is not None and first.function is not None and calls == [1]
+    again = _codegen.compile_simd_from_recipe("cfb_test_recipe", build)
+    assert again.function is None and calls == [1] and again.library == first.library  # not built again
+    rows = np.ascontiguousarray([[0.3, 2.0, 4.0], [1.0, -0.5, 9.0], [2.0, 3.0, 0.25]])
+    expected, found = np.empty((3, 2)), np.empty((3, 2))
+    first.batch([rows], [expected])
+    again.batch([rows], [found])
+    assert np.array_equal(found, expected)
+    np.testing.assert_allclose(expected[:, 0], 2.0 * np.sin(rows[:, 0]) / rows[:, 1], rtol=1e-15)
+
+
+def test_a_recipe_keys_on_the_package_sources_and_ignores_a_bad_record(monkeypatch, tmp_path):
+    monkeypatch.setenv("CFB_PIN_CACHE", str(tmp_path))
+    first = _codegen.compile_simd_from_recipe("cfb_test_recipe", lambda: _recipe_function(2.0))
+    # other package sources (a changed model): the recipe differs, so the function is built again
+    monkeypatch.setattr(_codegen, "source_digest", lambda: "other sources")
+    changed = _codegen.compile_simd_from_recipe("cfb_test_recipe", lambda: _recipe_function(3.0))
+    assert changed.function is not None and changed.library != first.library
+    # a damaged library behind a record: the record is ignored, the function built and compiled again
+    for path in tmp_path.glob("*.recipe"):
+        path.write_text("../elsewhere.so\n")  # a record never points outside the cache folder
+    rebuilt = _codegen.compile_simd_from_recipe("cfb_test_recipe", lambda: _recipe_function(3.0))
+    assert rebuilt.function is not None and rebuilt.library == changed.library
+    garbage = tmp_path / "garbage"
+    garbage.write_bytes(b"not the library")
+    os.replace(garbage, changed.library)  # a new file under the name (the mapped one stays intact)
+    assert _codegen.compile_simd_from_recipe("cfb_test_recipe", lambda: _recipe_function(3.0)).function is not None
+    records = sorted(path.read_text().strip() for path in tmp_path.glob("*.recipe"))
+    assert records == sorted(["../elsewhere.so", changed.library.name])  # only this recipe's record is rewritten
+
+
+def test_evaluator_from_a_recipe_equals_the_built_one(small_problem, monkeypatch, tmp_path):
+    from cfb_pin.model import evaluator as evaluator_module
+    from cfb_pin.model.evaluator import design_function_name, design_input_sizes
+
+    function = design_function(small_problem.workspace)
+    assert function.name() == design_function_name(small_problem.workspace)
+    assert design_input_sizes(small_problem.workspace) == tuple(function.size1_in(i) for i in range(function.n_in()))
+    monkeypatch.setenv("CFB_PIN_CACHE", str(tmp_path))
+    population = random_designs(37, seed=3)
+    results = []
+    for _ in range(2):
+        monkeypatch.setattr(evaluator_module, "_COMPILED", {})  # a new process: the disk cache only
+        with BatchEvaluator(small_problem, threads=2) as evaluator:
+            results.append((evaluator._compiled.function is None, evaluator.evaluate(population)))
+    assert [built for built, _ in results] == [False, True]  # the second found its library by the recipe
+    assert np.array_equal(results[0][1].metrics, results[1][1].metrics, equal_nan=True)
+    assert np.array_equal(results[0][1].margins, results[1][1].margins, equal_nan=True)
