@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -219,6 +220,24 @@ def _check_domains(rows: np.ndarray, where_rows: bool) -> None:
             )
 
 
+@functools.lru_cache(maxsize=64)
+def _accepted_box(bounds: Bounds | None, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
+    """The closed box of finite values that every check of :func:`validate_design_array` accepts.
+
+    Open domain ends become the next double inside, the bounds widen by their slack, and the upper end
+    is at most the largest double (so NaN and inf fall outside): a population inside this box passes
+    every check, and one outside it goes through the checks that name what fails.
+    """
+    low, high, low_open, high_open = _DOMAIN_ARRAYS
+    lower = np.where(low_open, np.nextafter(low, np.inf), low)
+    upper = np.minimum(np.where(high_open, np.nextafter(high, -np.inf), high), np.finfo(float).max)
+    if bounds is not None:
+        lo, hi = bounds.as_arrays()
+        slack = tolerance * np.maximum(1.0, np.abs(hi - lo))
+        lower, upper = np.maximum(lower, lo - slack), np.minimum(upper, hi + slack)
+    return lower, upper
+
+
 def validate_design_array(values, bounds: Bounds | None = None, *, tolerance: float = 1e-12) -> np.ndarray:
     """Check a design array and return it as float64 of shape (11,) or (n, 11).
 
@@ -244,6 +263,9 @@ def validate_design_array(values, bounds: Bounds | None = None, *, tolerance: fl
             allowed=f"shape ({N_PARAMETERS},) or (n, {N_PARAMETERS})",
         )
     rows = array.reshape(-1, N_PARAMETERS)
+    lower, upper = _accepted_box(bounds, tolerance)
+    if np.logical_and(rows >= lower, rows <= upper).all():  # one pass for the usual case: every row valid
+        return array
     bad = ~np.isfinite(rows)
     if bad.any():
         r, c = np.argwhere(bad)[0]

@@ -131,3 +131,48 @@ def test_unknown_preset():
 def test_design_is_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
         TABLE_II.l1 = 1.0
+
+
+def test_the_one_pass_check_accepts_exactly_what_the_detailed_checks_accept(monkeypatch):
+    """validate_design_array's fused box equals its per-check route on values at and around every limit."""
+    from cfb_pin.model import design as design_module
+
+    low, high, _, _ = design_module._DOMAIN_ARRAYS
+    bounds = DEFAULT_BOUNDS
+    lo, hi = bounds.as_arrays()
+    edges = []
+    for limit in (*low, *high, *lo, *hi):
+        edges += [
+            limit,
+            np.nextafter(limit, np.inf),
+            np.nextafter(limit, -np.inf),
+            limit * (1 + 2e-12),
+            limit * (1 - 2e-12),
+        ]
+    edges += [np.nan, np.inf, -np.inf, 0.0, -0.0]
+    rng = np.random.default_rng(5)
+    base = bounds.midpoint()
+    cases = []
+    for column in range(N_PARAMETERS):
+        for value in edges:
+            row = base.copy()
+            row[column] = value
+            cases.append(row)
+    cases += list(lo + (hi - lo) * rng.random((50, N_PARAMETERS)))
+
+    def verdicts():
+        out = []
+        for row in cases:
+            for box in (None, bounds):
+                try:
+                    validate_design_array(row, box)
+                    out.append("ok")
+                except DesignError as error:
+                    out.append(str(error))
+        return out
+
+    fused = verdicts()
+    closed = (np.full(N_PARAMETERS, np.inf), np.full(N_PARAMETERS, -np.inf))  # an empty box: every check runs
+    monkeypatch.setattr(design_module, "_accepted_box", lambda bounds, tolerance: closed)
+    assert verdicts() == fused
+    assert "ok" in fused and any(v != "ok" for v in fused)
