@@ -172,7 +172,11 @@ def test_scan_killed_midway_then_resumed_matches_an_uninterrupted_scan(tmp_path,
 
 
 def test_ctrl_c_keeps_finished_combinations_and_stops_the_workers(tmp_path, uninterrupted):
-    config, reference = uninterrupted
+    _, reference = uninterrupted
+    # one worker process: four combinations still to run when the first is written, so Ctrl-C reaches the scan
+    # midway even on a loaded machine (the records equal the two-worker scan's: seeds are per combination)
+    config = tmp_path / "one_worker.toml"
+    config.write_text(SMALL_SCAN_TOML.replace("workers = 2", "workers = 1"))
     out = tmp_path / "out"
     process = subprocess.Popen(
         _cli(out, config), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
