@@ -15,9 +15,6 @@ are small but not zero; they are reported. The load history of a condition acts 
 
 from __future__ import annotations
 
-import math
-import time as _time
-
 import numpy as np
 
 from ..description.mjcf import MjcfOptions, actuator_mjcf
@@ -34,6 +31,7 @@ from ..model.conditions import Condition
 from ..model.design import Design
 from ..units import nmm_to_nm
 from .response import EngineResponse, rotation_angle
+from .stepping import run_condition
 
 __all__ = [
     "CARRIER_ARMATURE",
@@ -102,28 +100,20 @@ def simulate_condition_mujoco(
         )
     run = _MujocoRun(mujoco, actuator_mjcf(design, layout=layout, options=options, material=material))
     h = float(run.model.opt.timestep)
-    steps = max(1, int(math.ceil(condition.duration / h - 1e-9)))
-    every = max(1, int(round(record_interval / h)))
     run.start(condition, initial_positions or {})
-    run.record(0.0)
-    start = _time.perf_counter()
-    for step in range(1, steps + 1):
-        run.step(condition, (step - 1) * h, step * h)
-        if step % every == 0 or step == steps:
-            mujoco.mj_kinematics(run.model, run.data)
-            run.record(step * h)
-    return EngineResponse.from_records(
+    return run_condition(
         "mujoco",
-        condition.name,
-        run.records,
+        condition,
         h,
-        _time.perf_counter() - start,
+        record_interval,
+        lambda step: run.step(condition, (step - 1) * h, step * h),
+        run.read,
         {"integrator": options.integrator, "carrier_armature_kgm2": CARRIER_ARMATURE},
     )
 
 
 class _MujocoRun:
-    """A MuJoCo model of the actuator with its carrier, output and loop-site indices, and the recorded samples."""
+    """A MuJoCo model of the actuator with its carrier, output and loop-site indices."""
 
     def __init__(self, mujoco, mjcf_text: str):
         self.mujoco = mujoco
@@ -137,7 +127,6 @@ class _MujocoRun:
         prefixes = ACTUATOR_BRANCH_PREFIXES
         self.points = [(self.site(f"{p}{PIN_LOOP}_1"), self.site(f"{p}{PIN_LOOP}_2")) for p in prefixes]
         self.welds = [(self.site(f"{p}{OLDHAM_WELD}_1"), self.site(f"{p}{OLDHAM_WELD}_2")) for p in prefixes]
-        self.records = {k: [] for k in ("time", "u1", "u2", "q", "gap", "angle")}
 
     def joint(self, name: str) -> tuple[int, int]:
         """(qpos address, dof address) of a joint."""
@@ -177,16 +166,21 @@ class _MujocoRun:
         u, du, _ = self._carriers(condition, t_next)
         data.qpos[self.cq], data.qvel[self.cv] = u, du
 
-    def record(self, t: float):
-        """Append the carriers, the output and the largest loop gaps at t."""
+    def read(self) -> dict:
+        """The carriers, the output and the largest loop gaps now (positions of the current state), SI."""
         data = self.data
+        self.mujoco.mj_kinematics(self.model, data)
         gap = max(float(np.linalg.norm(data.site_xpos[a] - data.site_xpos[b])) for a, b in self.points + self.welds)
         angle = max(
             rotation_angle(data.site_xmat[a].reshape(3, 3), data.site_xmat[b].reshape(3, 3)) for a, b in self.welds
         )
-        values = (t, data.qpos[self.cq[0]], data.qpos[self.cq[1]], data.qpos[self.out_q], gap, angle)
-        for key, value in zip(self.records, values):
-            self.records[key].append(float(value))
+        return {
+            "u1": data.qpos[self.cq[0]],
+            "u2": data.qpos[self.cq[1]],
+            "q": data.qpos[self.out_q],
+            "gap": gap,
+            "angle": angle,
+        }
 
 
 def compare_responses(time, q, response: EngineResponse) -> dict:
