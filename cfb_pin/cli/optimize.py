@@ -256,11 +256,11 @@ def _dispatch(args, config, spec, progress: bool) -> int:
             check_folder_kind(folder.path, kind)
             return run_single(config, folder, args.resume, progress, spec)
     with executor_session(config.executor):  # a LocalCluster starts once here and serves every stage
-        if kind == "robust":
-            from .robust import run
-
-            return run(config, args, out, progress)
         with OutputFolder(out, f"python -m cfb_pin.optimize --{kind}") as folder:  # one writer at a time
+            if kind == "robust":
+                from .robust import run
+
+                return run(config, args, folder, progress)
             if kind == "pareto":
                 from ._pareto import run_pareto_command
 

@@ -111,9 +111,9 @@ def _settings(config, args):
     return spec, settings
 
 
-def run(config, args, out: Path, progress: bool) -> int:
+def run(config, args, folder, progress: bool) -> int:
     """Optimize nominal and robust designs, compare them as built (Monte-Carlo chunks on the run's executor), write
-    robust.json and robust.png into ``out``."""
+    robust.json and robust.png/.pdf into the results folder (:class:`~cfb_pin.io.folder.OutputFolder`)."""
     from ..asbuilt.spring_rate import spring_rate_bound
     from ..io.atomic import write_json_atomic
     from ..optim.robust import compare_as_built
@@ -149,8 +149,12 @@ def run(config, args, out: Path, progress: bool) -> int:
         "seconds": time.perf_counter() - start,
     }
     document["statement"] = honest_statement(document)
-    paths = [write_json_atomic(out / JSON_FILE, document)]
-    paths += save_figure(plot_robust_comparison(comparison, args.max_torque_rmse), out / "robust")
+
+    def write(staging: Path) -> list[Path]:
+        paths = [write_json_atomic(staging / JSON_FILE, document)]
+        return paths + save_figure(plot_robust_comparison(comparison, args.max_torque_rmse), staging / "robust")
+
+    paths = folder.publish(write)
     _print_table(comparison)
     print(document["statement"])
     print(f"wall time {document['seconds']:.1f} s; wrote " + ", ".join(str(p) for p in paths))

@@ -20,6 +20,7 @@ from ..errors import CfbPinError
 from ..executor import executor_session
 from ..io.atomic import read_json, write_json_atomic, write_text_atomic
 from ..io.design_file import load_design
+from ..io.folder import OutputFolder
 from ..model.design import Design
 from ..model.problem import Problem
 from ..validation.checks import quasi_static_sweep
@@ -147,31 +148,37 @@ def main(argv=None) -> int:
             allocate=not args.no_allocation,
         )
         executor = executor_from_args(args, _base_executor(args.config))
-        print(f"cfb_pin.tolerance: {args.samples} as-built samples of {args.design} on a {executor.describe()}")
-        with executor_session(executor):  # one cluster for the Monte-Carlo, Sobol' and allocation stages
-            analysis = analyze(design, spec, problem, settings, executor)
+        with OutputFolder(args.out, "python -m cfb_pin.tolerance") as folder:  # checked and locked before the work
+            print(f"cfb_pin.tolerance: {args.samples} as-built samples of {args.design} on a {executor.describe()}")
+            with executor_session(executor):  # one cluster for the Monte-Carlo, Sobol' and allocation stages
+                analysis = analyze(design, spec, problem, settings, executor)
+            document = analysis.to_dict()
+            written = folder.publish(lambda staging: _write(staging, document, problem, not args.no_figures))
     except KeyboardInterrupt:
         print("\ninterrupted", file=sys.stderr)
         return 130
     except CfbPinError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    out = Path(args.out)
-    document = analysis.to_dict()
+    print(format_summary(document))
+    print("wrote " + ", ".join(str(p) for p in written), file=sys.stderr)
+    return 0
+
+
+def _write(folder: Path, document: dict, problem: Problem, figures: bool) -> list[Path]:
+    """tolerance.json (with the worst working sample's multibody check), its URDF and the figures, into ``folder``."""
     written = []
     worst = document["worst_sample"]
     if worst is not None:
         document["multibody_check"] = multibody_check(worst, problem)
         urdf = branch_urdf(Design.from_dict(worst["parameters"]), free_length_offset=worst["free_length_offset"])
-        written.append(write_text_atomic(out / WORST_URDF, urdf))
-    written.insert(0, write_json_atomic(out / JSON_FILE, document))
-    if not args.no_figures:
+        written.append(write_text_atomic(folder / WORST_URDF, urdf))
+    written.insert(0, write_json_atomic(folder / JSON_FILE, document))
+    if figures:
         from ..plots.tolerance import save_tolerance_figures
 
-        written += save_tolerance_figures(document, out)
-    print(format_summary(document))
-    print("wrote " + ", ".join(str(p) for p in written), file=sys.stderr)
-    return 0
+        written += save_tolerance_figures(document, folder)
+    return written
 
 
 if __name__ == "__main__":

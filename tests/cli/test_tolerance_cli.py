@@ -70,3 +70,19 @@ def test_bad_tolerance_file_exits_2_with_the_key(tmp_path, capsys):
     path.write_text("[half_widths]\nlink = 0.1\n", encoding="utf-8")
     assert main(["table2", "--tolerances", str(path), "--out", str(tmp_path)]) == 2
     assert "Unknown tolerance 'link'" in capsys.readouterr().err
+
+
+def test_the_folder_is_one_unit_with_one_writer(run, tmp_path, capsys):
+    """tolerance writes through OutputFolder: a manifest of every file, and a second writer is refused up front."""
+    from cfb_pin.io.folder import MANIFEST_FILE, FolderLock, verify_folder
+
+    out, _ = run
+    verify_folder(out)  # every file the manifest lists, with its SHA-256
+    listed = set(json.loads((out / MANIFEST_FILE).read_text())["files"])
+    assert {JSON_FILE, WORST_URDF, "tolerance.png", "tolerance.pdf"} <= listed
+    held = tmp_path / "held"
+    held.mkdir()
+    with FolderLock(held, "python -m cfb_pin.optimize"):
+        assert main(["table2", *SMALL, "--out", str(held)]) == 2
+    assert "python -m cfb_pin.optimize" in capsys.readouterr().err  # the message names the writer holding it
+    assert not (held / JSON_FILE).exists()

@@ -17,7 +17,7 @@ from hostile_helpers import assert_one_line_error, read_only, run_command, snaps
 from cfb_pin.errors import FolderError, FolderLockedError
 from cfb_pin.io.folder import LOCK_FILE, MANIFEST_FILE, FolderLock, OutputFolder, _start_time, verify_folder
 
-COMMANDS = ("optimize", "validate", "export", "report")
+COMMANDS = ("optimize", "validate", "export", "report", "tolerance")
 
 
 @pytest.fixture(scope="module")
@@ -43,6 +43,7 @@ def _argv(command: str, out, tmp_path, results_folder) -> list:
         "validate": ["table2", "--out", out, "--mujoco", "off", "--quiet"],
         "export": ["table2", "--out", out],
         "report": [results_folder, "--out", out],
+        "tolerance": ["table2", "--samples", "64", "--out", out],
     }[command]
 
 
@@ -55,6 +56,7 @@ def no_work(monkeypatch):
 
     monkeypatch.setattr("cfb_pin.cli.validate.validate_design", forbidden)
     monkeypatch.setattr("cfb_pin.optim.protocol.run_ga", forbidden)
+    monkeypatch.setattr("cfb_pin.cli.tolerance.analyze", forbidden)
 
 
 @pytest.mark.parametrize("command", COMMANDS)

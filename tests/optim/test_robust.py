@@ -12,6 +12,7 @@ from cfb_pin.asbuilt.monte_carlo import evaluate_scenarios
 from cfb_pin.asbuilt.tolerances import DEFAULT_TOLERANCES, TOLERANCE_NAMES, ToleranceSpec
 from cfb_pin.cli.optimize import main
 from cfb_pin.errors import ConfigError
+from cfb_pin.io.folder import MANIFEST_FILE, verify_folder
 from cfb_pin.model.objective import CONSTRAINT_NAMES
 from cfb_pin.optim.ga import GASettings
 from cfb_pin.optim.robust import RobustEvaluator, RobustSettings, run_robust
@@ -117,3 +118,5 @@ def test_optimize_robust_writes_the_comparison(tmp_path, capsys):
     assert document["spring_rate_bound"]["yield_bound"] < 0.75
     assert "no geometry can compensate" in capsys.readouterr().out
     assert (out / "robust.png").exists()
+    verify_folder(out)  # written through OutputFolder: one unit with its manifest
+    assert {"robust.json", "robust.png", "robust.pdf"} <= set(json.loads((out / MANIFEST_FILE).read_text())["files"])
