@@ -178,17 +178,29 @@ def test_ctrl_c_keeps_finished_combinations_and_stops_the_workers(tmp_path, unin
     config = tmp_path / "one_worker.toml"
     config.write_text(SMALL_SCAN_TOML.replace("workers = 2", "workers = 1"))
     out = tmp_path / "out"
+    here = signal.getsignal(signal.SIGINT)  # what this (test worker) process would hand down, for the message
+    # Ctrl-C raises KeyboardInterrupt in the command, as when started from a terminal (a process started with
+    # SIGINT ignored keeps ignoring it, and whatever this test worker hands down must not decide the test)
+    command = _cli(out, config)
+    command[1:3] = [
+        "-c",
+        "import runpy, signal; signal.signal(signal.SIGINT, signal.default_int_handler); "
+        "runpy.run_module('cfb_pin.cli.optimize', run_name='__main__')",
+    ]
     process = subprocess.Popen(
-        _cli(out, config), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
     )
     try:
-        _wait_for_first_combination(process, out / "scan")
+        seen = _wait_for_first_combination(process, out / "scan")
         process.send_signal(signal.SIGINT)  # the parent only, as Ctrl-C would reach it
-        _, stderr = process.communicate(timeout=60)
+        stdout, stderr = process.communicate(timeout=60)
     finally:
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGKILL)
-    assert process.returncode == 130
+    assert process.returncode == 130, (
+        f"{seen} combination(s) on disk at SIGINT, test process SIGINT handler {here}; stdout {stdout!r}; "
+        f"stderr {stderr[-2000:]!r}"
+    )
     assert "--resume" in stderr
     time.sleep(0.5)
     with pytest.raises(ProcessLookupError):
