@@ -144,8 +144,18 @@ def uninterrupted(tmp_path_factory):
     return config, out
 
 
+def _one_worker(tmp_path) -> Path:
+    """SMALL_SCAN_TOML on one worker process: four combinations still run when the first is written, so an
+    interruption then reaches the scan midway even on a loaded machine (the records equal the two-worker scan's:
+    seeds are per combination)."""
+    config = tmp_path / "one_worker.toml"
+    config.write_text(SMALL_SCAN_TOML.replace("workers = 2", "workers = 1"))
+    return config
+
+
 def test_scan_killed_midway_then_resumed_matches_an_uninterrupted_scan(tmp_path, uninterrupted):
-    config, reference = uninterrupted
+    _, reference = uninterrupted
+    config = _one_worker(tmp_path)
     out = tmp_path / "out"
     process = subprocess.Popen(
         _cli(out, config), stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True
@@ -173,10 +183,7 @@ def test_scan_killed_midway_then_resumed_matches_an_uninterrupted_scan(tmp_path,
 
 def test_ctrl_c_keeps_finished_combinations_and_stops_the_workers(tmp_path, uninterrupted):
     _, reference = uninterrupted
-    # one worker process: four combinations still to run when the first is written, so Ctrl-C reaches the scan
-    # midway even on a loaded machine (the records equal the two-worker scan's: seeds are per combination)
-    config = tmp_path / "one_worker.toml"
-    config.write_text(SMALL_SCAN_TOML.replace("workers = 2", "workers = 1"))
+    config = _one_worker(tmp_path)
     out = tmp_path / "out"
     here = signal.getsignal(signal.SIGINT)  # what this (test worker) process would hand down, for the message
     # Ctrl-C raises KeyboardInterrupt in the command, as when started from a terminal (a process started with

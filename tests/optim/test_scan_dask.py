@@ -18,32 +18,33 @@ from cfb_pin.model.problem import Problem
 from cfb_pin.model.target import Workspace
 from cfb_pin.optim.ga import GASettings
 from cfb_pin.optim.polish import PolishSettings
-from cfb_pin.optim.scan import ScanSettings, run_scan
+from cfb_pin.optim.scan import ScanSettings, run_scan, weight_grid
 
-#: The same small scan as a TOML file, for the command line (4 combinations + the torque-only design).
+#: The same small scan as a TOML file, for the command line (9 combinations + the torque-only design): long enough
+#: (~0.5 s per combination) that a Ctrl-C sent when the first combination is written reaches the scan midway.
 SCAN_TOML = """\
 seed = 5
 [workspace]
 samples = 30
 [ga]
 population = 20
-generations = 40
-stall_generations = 40
+generations = 1000
+stall_generations = 1000
 [polish]
 starts = 1
 [scan]
-step = 0.5
+step = 0.25
 """
-JOBS = 5
+JOBS = len(weight_grid(ScanSettings(step=0.25))) + 1
 
 
 def small_scan(folder, executor, **kwargs):
     return run_scan(
         Problem(workspace=Workspace(0.0, 1.0, 30)),
         folder,
-        ga_settings=GASettings(population=20, generations=40, stall_generations=40),
+        ga_settings=GASettings(population=20, generations=1000, stall_generations=1000),
         polish_settings=PolishSettings(starts=1),
-        scan_settings=ScanSettings(step=0.5),
+        scan_settings=ScanSettings(step=0.25),
         seed=5,
         executor=executor,
         **kwargs,
