@@ -99,12 +99,16 @@ def test_an_interrupted_dask_scan_resumes_to_the_pool_results(tmp_path, on_pool,
         while not list((out / "scan").glob("w*.json")) and time.monotonic() < deadline:
             assert process.poll() is None, process.communicate()
             time.sleep(0.05)
+        seen = len(list((out / "scan").glob("w*.json")))
         process.send_signal(signal.SIGINT)  # Ctrl-C reaches the client
-        _, stderr = process.communicate(timeout=120)
+        stdout, stderr = process.communicate(timeout=120)
     finally:
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGKILL)
-    assert process.returncode == 130 and "--resume" in stderr
+    assert process.returncode == 130 and "--resume" in stderr, (
+        f"exit status {process.returncode}, {seen} combination(s) on disk at SIGINT; stdout {stdout[-1500:]!r}; "
+        f"stderr {stderr[-1500:]!r}"
+    )
     assert "Dask LocalCluster of 2 worker processes" in stderr and "dashboard http" in stderr
     finished = _records(out / "scan")
     assert 2 <= len(finished) <= JOBS  # scan.json and at least one combination
