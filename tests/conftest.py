@@ -89,3 +89,29 @@ def kill_busy_worker(client, timeout: float = 120.0) -> list:
             return keys
         time.sleep(0.02)
     raise AssertionError("no worker picked up a task in time")
+
+
+#: ``python -c`` text that runs ``python -m <module>`` as a terminal would start it for Ctrl-C: SIGINT unblocked and
+#: raising KeyboardInterrupt. A child inherits its parent's signal mask and ignored signals (a test worker may have
+#: SIGINT blocked while it starts a process: the command then ran to the end after SIGINT, exit status 0).
+_AS_FROM_A_TERMINAL = (
+    "import runpy, signal, sys; signal.pthread_sigmask(signal.SIG_UNBLOCK, {{signal.SIGINT}}); "
+    "signal.signal(signal.SIGINT, signal.default_int_handler); sys.argv[0] = {module!r}; "
+    "runpy.run_module({module!r}, run_name='__main__', alter_sys=True)"
+)
+
+
+def interruptible_command(module: str, *args) -> list[str]:
+    """The argv of ``python -m module args`` whose Ctrl-C (SIGINT) raises KeyboardInterrupt, whatever this process
+    has blocked or ignored (for tests that interrupt a command)."""
+    import sys
+
+    return [sys.executable, "-c", _AS_FROM_A_TERMINAL.format(module=module), *map(str, args)]
+
+
+def signal_state() -> str:
+    """This thread's blocked signals and SIGINT handler, for assertion messages."""
+    import signal
+
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, [])
+    return f"blocked {sorted(s.name for s in blocked)}, SIGINT handler {signal.getsignal(signal.SIGINT)}"

@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import strip_timings
+from conftest import interruptible_command, signal_state, strip_timings
 
 from cfb_pin.errors import ConfigError
 from cfb_pin.executor import ExecutorSettings
@@ -185,15 +185,8 @@ def test_ctrl_c_keeps_finished_combinations_and_stops_the_workers(tmp_path, unin
     _, reference = uninterrupted
     config = _one_worker(tmp_path)
     out = tmp_path / "out"
-    here = signal.getsignal(signal.SIGINT)  # what this (test worker) process would hand down, for the message
-    # Ctrl-C raises KeyboardInterrupt in the command, as when started from a terminal (a process started with
-    # SIGINT ignored keeps ignoring it, and whatever this test worker hands down must not decide the test)
-    command = _cli(out, config)
-    command[1:3] = [
-        "-c",
-        "import runpy, signal; signal.signal(signal.SIGINT, signal.default_int_handler); "
-        "runpy.run_module('cfb_pin.cli.optimize', run_name='__main__')",
-    ]
+    here = signal_state()
+    command = interruptible_command("cfb_pin.cli.optimize", *_cli(out, config)[3:])
     process = subprocess.Popen(
         command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
     )
@@ -205,8 +198,7 @@ def test_ctrl_c_keeps_finished_combinations_and_stops_the_workers(tmp_path, unin
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGKILL)
     assert process.returncode == 130, (
-        f"{seen} combination(s) on disk at SIGINT, test process SIGINT handler {here}; stdout {stdout!r}; "
-        f"stderr {stderr[-2000:]!r}"
+        f"{seen} combination(s) on disk at SIGINT, test process: {here}; stdout {stdout!r}; stderr {stderr[-2000:]!r}"
     )
     assert "--resume" in stderr
     time.sleep(0.5)

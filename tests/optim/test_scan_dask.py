@@ -10,7 +10,7 @@ import threading
 import time
 
 import pytest
-from conftest import kill_busy_worker, strip_timings
+from conftest import interruptible_command, kill_busy_worker, signal_state, strip_timings
 
 from cfb_pin.executor import ExecutorSettings
 from cfb_pin.io.atomic import read_json
@@ -92,8 +92,10 @@ def test_an_interrupted_dask_scan_resumes_to_the_pool_results(tmp_path, on_pool,
     config = tmp_path / "small.toml"
     config.write_text(SCAN_TOML)
     out = tmp_path / "out"
-    process = subprocess.Popen(_cli(out, config, "--cluster", "local:2"), stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True, start_new_session=True)  # fmt: skip
+    here = signal_state()
+    command = interruptible_command("cfb_pin.optimize", *_cli(out, config, "--cluster", "local:2")[3:])
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True)  # fmt: skip
     try:
         deadline = time.monotonic() + 240
         while not list((out / "scan").glob("w*.json")) and time.monotonic() < deadline:
@@ -106,7 +108,8 @@ def test_an_interrupted_dask_scan_resumes_to_the_pool_results(tmp_path, on_pool,
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGKILL)
     assert process.returncode == 130 and "--resume" in stderr, (
-        f"exit status {process.returncode}, {seen} combination(s) on disk at SIGINT; stdout {stdout[-1500:]!r}; "
+        f"exit status {process.returncode}, {seen} combination(s) on disk at SIGINT, test process: {here}; "
+        f"stdout {stdout[-1500:]!r}; "
         f"stderr {stderr[-1500:]!r}"
     )
     assert "Dask LocalCluster of 2 worker processes" in stderr and "dashboard http" in stderr
