@@ -45,7 +45,7 @@ def test_compiled_functions_equal_the_sx_functions(small_problem, feasible_desig
     settings = PolishSettings()
     new = design_nlp(problem.workspace, settings, band, minimax, bounded)
     old = design_nlp(problem.workspace, settings, band, minimax, bounded, compiled=False)
-    assert new[0].get_function("nlp_hess_l").is_a("External", True) and new[1].is_a("External", True)
+    assert new[0].get_function("nlp_hess_l").class_name() == new[1].class_name() == "External"
     assert old[1].class_name() == "SXFunction" and np.array_equal(new[2], old[2])
     rng = np.random.default_rng(3)
     for x in feasible_designs[:4]:
@@ -107,7 +107,7 @@ def test_without_a_compiler_the_sx_nlp_is_used(small_problem, monkeypatch):
     monkeypatch.setattr(nlp_library, "find_compiler", lambda: None)
     solver, constraints, _, kkt = design_nlp(small_problem.workspace, PolishSettings(max_iterations=123))
     assert constraints.class_name() == kkt.class_name() == "SXFunction"
-    assert not solver.get_function("nlp_hess_l").is_a("External", True)
+    assert solver.get_function("nlp_hess_l").class_name() != "External"
 
 
 def test_a_failed_compile_warns_and_uses_the_sx_nlp(small_problem, monkeypatch):
@@ -169,7 +169,7 @@ def test_the_compiled_robust_nlp_equals_the_sx_one(small_evaluator, small_proble
     polish_settings = PolishSettings()
     new, lbx = robust_nlp._solver(small_problem.workspace, settings, polish_settings, False)
     old, lbx_old = robust_nlp._solver(small_problem.workspace, settings, polish_settings, False, False)
-    assert new.get_function("nlp_jac_g").is_a("External", True) and np.array_equal(lbx, lbx_old)
+    assert new.get_function("nlp_jac_g").class_name() == "External" and np.array_equal(lbx, lbx_old)
     rng = np.random.default_rng(5)
     for _ in range(3):
         x = rng.random(new.size1_in("x0")) * np.concatenate([np.ones(11), np.full(lbx.size, 0.1)])
