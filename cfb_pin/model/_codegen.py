@@ -38,6 +38,7 @@ from ._simd import UnsupportedOperation, VectorTarget, simd_source, vector_targe
 
 __all__ = [
     "CompilerWarning",
+    "array_address",
     "CompiledFunction",
     "cache_dir",
     "compile_function",
@@ -97,6 +98,14 @@ def find_compiler() -> str | None:
     return None
 
 
+def array_address(array: np.ndarray) -> int:
+    """Address of a C-contiguous array's first number (through the buffer protocol: a quarter of ``.ctypes``' time)."""
+    try:
+        return ctypes.addressof(ctypes.c_char.from_buffer(array))
+    except (TypeError, ValueError):  # read-only or empty
+        return array.__array_interface__["data"][0]
+
+
 @dataclass(frozen=True)
 class CompiledFunction:
     """A compiled CasADi function and its batch entry point.
@@ -138,17 +147,36 @@ class CompiledFunction:
         An input or output of shape (n, size) advances by one row per evaluation; an input of shape
         (size,) is shared by all rows. Outputs are written in place.
         """
-        n = outputs[0].shape[0]
+        self.rows(inputs, outputs)(0, outputs[0].shape[0])
+
+    def rows(self, inputs, outputs) -> Callable[[int, int], None]:
+        """A function evaluating rows [lo, hi) of ``inputs`` into ``outputs`` (arrays as :meth:`batch`).
+
+        The arrays are checked and their addresses taken once, so the blocks of one population that
+        several threads evaluate cost one ctypes call each (the call releases the GIL).
+        """
         for array in (*inputs, *outputs):
             if array.dtype != np.float64 or not array.flags.c_contiguous:
                 raise TypeError("batch arrays must be C-contiguous float64")
-        in_ptr = (ctypes.c_void_p * len(inputs))(*[a.ctypes.data for a in inputs])
+        in_base = [array_address(a) for a in inputs]
+        in_step = [8 * a.shape[1] if a.ndim == 2 else 0 for a in inputs]  # bytes per row; 0: shared
         in_stride = (ctypes.c_longlong * len(inputs))(*[a.shape[1] if a.ndim == 2 else 0 for a in inputs])
-        out_ptr = (ctypes.c_void_p * len(outputs))(*[a.ctypes.data for a in outputs])
+        out_base = [array_address(a) for a in outputs]
+        out_step = [8 * a.shape[1] for a in outputs]
         out_stride = (ctypes.c_longlong * len(outputs))(*[a.shape[1] for a in outputs])
-        status = self._batch(n, in_ptr, in_stride, out_ptr, out_stride)
-        if status != 0:
-            raise RuntimeError(f"compiled batch evaluation {self.entry} failed (status {status})")
+        pointers_in, pointers_out = ctypes.c_void_p * len(inputs), ctypes.c_void_p * len(outputs)
+
+        def run(lo: int, hi: int) -> None:
+            if hi <= lo:
+                return
+            in_ptr = pointers_in(*[base + lo * step for base, step in zip(in_base, in_step)])
+            out_ptr = pointers_out(*[base + lo * step for base, step in zip(out_base, out_step)])
+            status = self._batch(hi - lo, in_ptr, in_stride, out_ptr, out_stride)
+            if status != 0:
+                raise RuntimeError(f"compiled batch evaluation {self.entry} failed (status {status})")
+
+        run.arrays = (inputs, outputs)  # the addresses stay valid while the function lives
+        return run
 
 
 def _no_compiler_warning() -> None:

@@ -47,21 +47,17 @@ def design_function(workspace: Workspace, with_samples: bool = False) -> ca.Func
     subexpressions eliminated, which hoists every per-design constant out of the per-sample work.
     Only the workspace samples are compiled in: the target enters through ``reference``.
     """
-    x = ca.SX.sym("x", N_PARAMETERS)
-    weights = ca.SX.sym("weights", 3)
-    params = ca.SX.sym("params", len(PROBLEM_PARAMETER_NAMES))
-    reference = ca.SX.sym("reference", workspace.samples)
-    offset = ca.SX.sym("free_length_offset")
+    symbols = {name: ca.SX.sym(name, size) for name, size in zip(DESIGN_INPUTS, design_input_sizes(workspace))}
     metrics, margins, per_sample = design_metrics(
-        x, weights, params, reference, workspace.flexions(), full=with_samples, free_length_offset=offset
-    )
+        symbols["x"], symbols["weights"], symbols["params"], symbols["reference"], workspace.flexions(),
+        full=with_samples, free_length_offset=symbols["free_length_offset"],
+    )  # fmt: skip
     outputs, names = [metrics, margins], ["metrics", "margins"]
     if with_samples:
         outputs.append(per_sample)
         names.append("samples")
     else:
         outputs = list(ca.cse(outputs))
-    symbols = {"x": x, "weights": weights, "params": params, "reference": reference, "free_length_offset": offset}
     return ca.Function(
         design_function_name(workspace, with_samples), [symbols[n] for n in DESIGN_INPUTS], outputs,
         list(DESIGN_INPUTS), names,
@@ -319,18 +315,15 @@ class BatchEvaluator:
     def _run_compiled(self, inputs, metrics, margins):
         n = metrics.shape[0]
         width = self._compiled.width
+        run = self._compiled.rows(inputs, [metrics, margins])  # arrays checked and addressed once
         if self._pool is None or n < 2 * self.threads * width:
-            self._compiled.batch(inputs, [metrics, margins])
+            run(0, n)
             return
         # Blocks of whole vectors, so only the last block has a partly filled vector.
-        edges = np.minimum(np.round(np.linspace(0, n / width, self.threads + 1)).astype(int) * width, n)
-        edges[-1] = n
-        blocks = [
-            ([a[lo:hi] if a.ndim == 2 else a for a in inputs], [metrics[lo:hi], margins[lo:hi]])
-            for lo, hi in zip(edges[:-1], edges[1:])
-        ]
-        jobs = [self._pool.submit(self._compiled.batch, *block) for block in blocks[1:]]
-        self._compiled.batch(*blocks[0])  # the calling thread takes the first block
+        vectors = -(-n // width)
+        edges = [min(n, (k * vectors // self.threads) * width) for k in range(self.threads)] + [n]
+        jobs = [self._pool.submit(run, lo, hi) for lo, hi in zip(edges[:-2], edges[1:-1])]
+        run(edges[-2], edges[-1])  # the calling thread, which starts first, takes the last (largest) block
         for job in jobs:
             job.result()
 

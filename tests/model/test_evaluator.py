@@ -53,6 +53,25 @@ def test_threads_and_serial_and_vm_agree(problem):
     assert relative_difference(vm.metrics, a.metrics).max() < 1e-9
 
 
+@pytest.mark.parametrize("threads", [2, 3])
+@pytest.mark.parametrize("n", [29, 53])
+def test_blocks_of_any_split_equal_one_serial_batch(problem, threads, n):
+    """The threaded split (last block on the calling thread) and rows() on arbitrary blocks equal one batch."""
+    population = random_designs(n, seed=n)
+    with BatchEvaluator(problem, threads=1) as serial, BatchEvaluator(problem, threads=threads) as threaded:
+        whole = serial.evaluate(population)
+        split = threaded.evaluate(population)
+        np.testing.assert_array_equal(whole.metrics, split.metrics)
+        np.testing.assert_array_equal(whole.margins, split.margins)
+        arguments = serial._assemble(np.ascontiguousarray(population), None, {})
+        metrics, margins = np.full_like(whole.metrics, np.nan), np.full_like(whole.margins, np.nan)
+        run = serial._compiled.rows(arguments, [metrics, margins])
+        for lo, hi in ((0, 5), (5, 5), (5, 18), (18, n)):  # an empty block, blocks off the vector width
+            run(lo, hi)
+    np.testing.assert_array_equal(whole.metrics, metrics)
+    np.testing.assert_array_equal(whole.margins, margins)
+
+
 def test_weights_override(batch_evaluator):
     weights = (0.2, 0.5, 0.3)
     result = batch_evaluator.evaluate(TABLE_II.to_array(), weights=weights)

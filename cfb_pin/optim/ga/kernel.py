@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...model._codegen import array_address as _address
 from ...model._codegen import compile_source
 from .problem import total_violation
 
@@ -50,14 +51,6 @@ _SIGNATURES = {
     "cfb_ga_duplicates": (ctypes.c_int, [_I, _I, _P, _P]),
     "cfb_ga_survive": (ctypes.c_int, [_I, _I, _I, _I, *[_P] * 8, ctypes.c_int, _I, *[_P] * 5]),
 }
-
-
-def _address(array: np.ndarray) -> int:
-    """Address of a C-contiguous array's first number (through the buffer protocol: a quarter of ``.ctypes``' time)."""
-    try:
-        return ctypes.addressof(ctypes.c_char.from_buffer(array))
-    except (TypeError, ValueError):  # read-only or empty
-        return array.__array_interface__["data"][0]
 
 
 def same_state(a, b) -> bool:
