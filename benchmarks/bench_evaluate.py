@@ -4,7 +4,9 @@ Run: python benchmarks/bench_evaluate.py [--population 260] [--repeats 100] [--r
 Every evaluator is timed in the same run, round-robin (so a busy machine slows them alike), and the
 best round counts: the same mathematics in plain vectorised numpy (``numpy_model.py``, one thread),
 CasADi's virtual machine, CasADi's scalar library (the code before the SIMD path), the SIMD library
-(exact mode; ``--fast`` adds the fast mode), serial and on 2 threads.
+(exact mode; ``--fast`` adds the fast mode), serial and on 2 threads. Then what the 2 cores can give: two
+threads each evaluating its own population serially (no split, so no hand-over), and the ceiling the exact
+mode's divisions and square roots alone set per core (``divider_ceiling.py``).
 """
 
 from __future__ import annotations
@@ -12,12 +14,14 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import threading
 import time
 
 import numpy as np
+from divider_ceiling import divider_ceiling
 from numpy_model import numpy_metrics
 
-from cfb_pin.model.evaluator import BatchEvaluator
+from cfb_pin.model.evaluator import BatchEvaluator, design_function
 from cfb_pin.model.problem import Problem
 
 
@@ -46,6 +50,46 @@ def best_rates(evaluators: dict, population: np.ndarray, repeats: dict, rounds: 
                 evaluator.evaluate(population)
             best[label] = min(best[label], (time.perf_counter() - start) / repeats[label])
     return {label: population.shape[0] / seconds for label, seconds in best.items()}
+
+
+def independent_rate(problem: Problem, population: np.ndarray, repeats: int, rounds: int, threads: int = 2) -> float:
+    """Designs/s of ``threads`` threads, each evaluating its own copy of ``population`` serially, best round."""
+    evaluators = [BatchEvaluator(problem, threads=1) for _ in range(threads)]
+    copies = [population.copy() for _ in range(threads)]
+
+    def work(evaluator, rows):
+        for _ in range(repeats):
+            evaluator.evaluate(rows)
+
+    best = float("inf")
+    for _ in range(rounds):
+        workers = [threading.Thread(target=work, args=pair) for pair in zip(evaluators, copies)]
+        start = time.perf_counter()
+        for worker in workers:
+            worker.start()
+        for worker in workers:
+            worker.join()
+        best = min(best, time.perf_counter() - start)
+    return threads * repeats * population.shape[0] / best
+
+
+def print_ceiling(problem: Problem, rates: dict, independent: float) -> None:
+    """The exact mode's ceiling on this machine: its divisions and square roots per design, per core."""
+    ceiling = divider_ceiling(design_function(problem.workspace))
+    if ceiling is None:
+        print("  (no compiler: no divider ceiling)")
+        return
+    print(
+        f"  divide/sqrt unit ({ceiling['isa']} x{ceiling['width']}): {ceiling['division_ns']:.2f} ns per vector "
+        f"division, {ceiling['root_ns']:.2f} ns per square root; {ceiling['mix'][0]} + {ceiling['mix'][1]} of them "
+        f"{ceiling['mix_ns']:.1f} ns (sum {ceiling['mix_predicted_ns']:.1f} ns: one unit does both)"
+    )
+    serial = rates["SIMD library (now), serial"]
+    print(
+        f"  exact mode: {ceiling['divisions']} divisions + {ceiling['roots']} square roots per design -> at most "
+        f"{ceiling['ceiling']:,.0f} designs/s per core, {2 * ceiling['ceiling']:,.0f} on 2 cores (serial SIMD "
+        f"reaches {serial / ceiling['ceiling']:.0%} of it; 2 threads on their own populations {independent:,.0f})"
+    )
 
 
 def main() -> None:
@@ -92,6 +136,9 @@ def main() -> None:
     numpy_rate = rates["plain numpy (same mathematics), serial"]
     print(f"  SIMD / scalar library, 2 threads: {now / before:.1f}x")
     print(f"  SIMD on 2 threads / plain numpy:  {now / numpy_rate:.0f}x")
+    independent = independent_rate(problem, population, args.repeats, args.rounds)
+    print(f"  {'SIMD library, 2 threads on their own populations':38s} {independent:>12,.0f} designs/s")
+    print_ceiling(problem, rates, independent)
     for evaluator in evaluators.values():
         evaluator.close()
 
