@@ -4,15 +4,14 @@ Two kinds of library evaluate a function over the rows of a population, both cal
 (which releases the GIL, so threads run on all cores): CasADi's scalar code with a small batch driver
 (``<name>_batch``, one row at a time), and the batch-major SIMD code of :mod:`cfb_pin.model._simd`
 (``<name>_simd``, a vector of rows at a time). The cache lives in ``$CFB_PIN_CACHE`` (default
-``~/.cache/cfb_pin``), keyed by a hash of the C source (which fixes the vector width; or of a text that
-determines a generated source, such as a serialized CasADi graph: :func:`compile_source`), the package and
+``~/.cache/cfb_pin``), keyed by a hash of the C source (which fixes the vector width), the package and
 CasADi versions, the compiler and its flags (which fix the instruction set), so a changed model never
 loads stale code; each library's SHA-256 is recorded beside it and a library that does not match it (a
-damaged or foreign file) is rebuilt, never loaded (:mod:`cfb_pin.model._libcache`). A SIMD library is also
-recorded under its recipe (the package's sources, versions, compiler and target), so a warm start loads it
-without building the graph it is generated from (:func:`compile_simd_from_recipe`). Where no compiler
-works, callers fall back to CasADi's virtual machine with a
-:class:`CompilerWarning`.
+damaged or foreign file) is rebuilt, never loaded (:mod:`cfb_pin.model._libcache`). A library whose source
+is generated can also be recorded under its recipe (a text that determines the source: a serialized CasADi
+graph, or the package's own sources), so a warm start finds it without generating the source
+(:func:`compile_source` with ``recipe``, :func:`compile_simd_from_recipe`; one mechanism, :func:`_by_recipe`).
+Where no compiler works, callers fall back to CasADi's virtual machine with a :class:`CompilerWarning`.
 """
 
 from __future__ import annotations
@@ -187,24 +186,21 @@ def _no_compiler_warning() -> None:
     )
 
 
-def _build(name: str, source, flags, compiler: str, use_cache: bool, identity=None) -> tuple[Path | None, str]:
+def _build(name: str, source, flags, compiler: str, use_cache: bool) -> tuple[Path | None, str]:
     """Compile ``source`` to a cached shared library: (path, "") or (None, the compiler's complaint).
 
-    The cache key hashes the source (or ``identity``, a text that determines the source), the package
-    and CasADi versions, the flags and the compiler. ``source`` may be a callable returning the C text:
-    it is called only when no verified library is cached.
+    The cache key hashes the source, the package and CasADi versions, the flags and the compiler.
     """
     from .._version import __version__
 
-    text = source if identity is None else identity
-    key = hashlib.sha256(f"{text}|{__version__}|{ca.__version__}|{' '.join(flags)}|{compiler}".encode()).hexdigest()
+    key = hashlib.sha256(f"{source}|{__version__}|{ca.__version__}|{' '.join(flags)}|{compiler}".encode()).hexdigest()
     folder, _ = library_folder(cache_dir())  # a read-only cache: a temporary folder, with a warning
     target = folder / f"{name}_{key[:20]}.so"
     if use_cache and is_verified(target):  # a library whose recorded SHA-256 mismatches is rebuilt, not loaded
         return target, ""
     with tempfile.TemporaryDirectory(prefix="cfb_pin_cg_") as tmp:
         source_path = Path(tmp) / f"{name}.c"
-        source_path.write_text(source() if callable(source) else source)
+        source_path.write_text(source)
         partial = target.with_name(f"{target.stem}.{socket.gethostname()}.{os.getpid()}.tmp.so")  # hosts may share it
         result = subprocess.run(
             [compiler, *flags, str(source_path), "-o", str(partial), "-lm"], capture_output=True, text=True
@@ -214,6 +210,28 @@ def _build(name: str, source, flags, compiler: str, use_cache: bool, identity=No
             return None, result.stderr.strip()[:500]
         store_library(partial, target)  # atomic rename, then its SHA-256 beside it
     return target, ""
+
+
+def _by_recipe(recipe: str, flags, compiler: str, use_cache: bool, build: Callable[[], Path | None]) -> Path | None:
+    """The library ``build()`` makes, found without calling it when ``recipe`` was built before.
+
+    ``recipe`` is a text that determines the library's source (what it is generated from, with the version
+    of the generating code); its digest, with the package, CasADi and numpy versions, the flags and the
+    compiler, names a record in the cache holding the library's file name. The library itself stays keyed
+    by its source (:func:`_build`), so a stale record can only point at a library some identical source
+    produced; a record naming a missing or mismatching library counts as absent, and ``build`` runs.
+    """
+    from .._version import __version__
+
+    versions = f"{__version__}|{ca.__version__}|{np.__version__}"
+    digest = hashlib.sha256(f"{recipe}|{versions}|{' '.join(flags)}|{compiler}".encode()).hexdigest()[:32]
+    folder, _ = library_folder(cache_dir())
+    library = recorded_library(folder, digest) if use_cache else None
+    if library is None:
+        library = build()
+        if library is not None and use_cache:
+            record_library(folder, digest, library)
+    return library
 
 
 def compile_function(function: ca.Function, *, flags=DEFAULT_FLAGS, use_cache: bool = True) -> CompiledFunction | None:
@@ -246,7 +264,7 @@ def compile_function(function: ca.Function, *, flags=DEFAULT_FLAGS, use_cache: b
 
 
 def compile_source(
-    name: str, source, flags=DEFAULT_FLAGS, *, use_cache: bool = True, identity: str | None = None
+    name: str, source, flags=DEFAULT_FLAGS, *, use_cache: bool = True, recipe: str | None = None
 ) -> Path | None:
     """Compile C ``source`` to a cached shared library (the same cache and key), or None.
 
@@ -255,20 +273,24 @@ def compile_source(
     Args:
         name: Library name (a prefix of the cached file's name).
         source: The C source, or a callable returning it (called only when the library must be built;
-            then give ``identity``).
+            then give ``recipe``).
         flags: Compiler flags (part of the cache key).
         use_cache: Reuse (and store) the shared library in :func:`cache_dir`.
-        identity: A text that determines the source completely (e.g. a serialized CasADi graph and the
-            version of the code that generates C from it), hashed into the cache key instead of the
-            source, so a cached library is found without generating its source. None: the source itself.
+        recipe: A text that determines the source completely (e.g. a serialized CasADi graph and the
+            version of the code that generates C from it): a library built before from the same recipe is
+            found without generating its source (:func:`_by_recipe`). None: the source is needed every time.
     """
-    if callable(source) and identity is None:
-        raise TypeError("compile_source: a generated (callable) source needs an identity for the cache key")
+    if callable(source) and recipe is None:
+        raise TypeError("compile_source: a generated (callable) source needs a recipe to be found by")
     compiler = find_compiler()
     if compiler is None:
         return None
-    library, _ = _build(name, source, tuple(flags), compiler, use_cache, identity)
-    return library
+    flags = tuple(flags)
+
+    def build() -> Path | None:
+        return _build(name, source() if callable(source) else source, flags, compiler, use_cache)[0]
+
+    return build() if recipe is None else _by_recipe(f"{name}|{recipe}", flags, compiler, use_cache, build)
 
 
 def compile_simd(
@@ -305,12 +327,12 @@ def compile_simd_from_recipe(
 ) -> CompiledFunction | None:
     """:func:`compile_simd` of ``build()``, without calling ``build`` when this recipe was compiled before.
 
-    The recipe is a digest of ``name``, the package's source files (:func:`cfb_pin._digest.source_digest`),
-    the CasADi and numpy versions, the compiler, the vector target and the flags: everything the SIMD source
-    is generated from. A warm start then costs a file read and the library's SHA-256 check instead of
-    building the CasADi graph and its C source (~1 s for the 200-sample design function). The library
-    itself is still keyed by its source (:func:`compile_simd`), so a stale recipe can only point at a library
-    that some identical source produced; a record naming a missing or mismatching library is ignored.
+    The recipe (:func:`_by_recipe`, the one mechanism :func:`compile_source` uses too) is ``name``, the vector
+    width and the package's source files (:func:`cfb_pin._digest.source_digest`), with the versions, the
+    compiler and the flags: everything the SIMD source is generated from. A warm start then costs a file read
+    and the library's SHA-256 check instead of building the CasADi graph and its C source (~1 s for the
+    200-sample design function). The library itself is still keyed by its source (:func:`compile_simd`), so
+    an edit elsewhere in the package regenerates the source once but recompiles nothing.
 
     Args:
         name: The name of the function ``build`` returns (it names the library and its entry point).
@@ -327,16 +349,18 @@ def compile_simd_from_recipe(
         return None
     target = vector_target(compiler)
     flags = (*SIMD_FLAGS, *target.compile_flags(fast))
-    versions = f"{source_digest()}|{ca.__version__}|{np.__version__}"
-    recipe = hashlib.sha256(f"{name}|{target.width}|{' '.join(flags)}|{compiler}|{versions}".encode()).hexdigest()[:32]
-    folder, _ = library_folder(cache_dir())
-    library = recorded_library(folder, recipe) if use_cache else None
-    if library is not None:
-        return CompiledFunction(None, library, f"{name}_simd", target.width, target.isa)
-    function = build()
-    if function.name() != name:
-        raise ValueError(f"compile_simd_from_recipe: build() returned {function.name()!r}, expected {name!r}")
-    compiled = compile_simd(function, fast=fast, target=target, use_cache=use_cache)
-    if compiled is not None and use_cache:
-        record_library(folder, recipe, compiled.library)
-    return compiled
+    built: list[CompiledFunction] = []
+
+    def make_library() -> Path | None:
+        function = build()
+        if function.name() != name:
+            raise ValueError(f"compile_simd_from_recipe: build() returned {function.name()!r}, expected {name!r}")
+        compiled = compile_simd(function, fast=fast, target=target, use_cache=use_cache)
+        built.extend([compiled] if compiled is not None else [])
+        return None if compiled is None else compiled.library
+
+    recipe = f"{name}|simd|{target.width}|{source_digest()}"
+    library = _by_recipe(recipe, flags, compiler, use_cache, make_library)
+    if built:
+        return built[0]
+    return None if library is None else CompiledFunction(None, library, f"{name}_simd", target.width, target.isa)

@@ -3,9 +3,9 @@
 CasADi builds the functions IPOPT calls (:data:`NLP_FUNCTIONS`: objective, rows, their gradient and
 Jacobian, the Hessian of the Lagrangian) once, from an MX graph whose per-sample work is a mapped
 function (a loop in C, not one copy per sample), generates their C code and compiles it through the
-package's one compile cache (:func:`cfb_pin.model._codegen.compile_source`). The cache key hashes the
-serialized graph (CasADi's plain-data format, never pickle) with :data:`LIBRARY_FORMAT`, the package and
-CasADi versions, the compiler and :data:`NLP_FLAGS`: a later run finds the library from the graph alone,
+package's one compile cache (:func:`cfb_pin.model._codegen.compile_source`). Its recipe is the
+serialized graph (CasADi's plain-data format, never pickle) with :data:`LIBRARY_FORMAT`: a later run finds
+the library from the graph alone (with the package and CasADi versions, the compiler and :data:`NLP_FLAGS`),
 without building the symbolic derivatives again; a damaged library is rebuilt, never loaded.
 """
 
@@ -69,9 +69,9 @@ def nlp_library(name: str, nlp: dict, extra=(), *, exact_hessian: bool = True, u
         builds the NLP on CasADi's virtual machine).
     """
     functions = _functions(exact_hessian)
-    identity = "\n".join([LIBRARY_FORMAT, *functions, _oracle(nlp).serialize(), *(f.serialize() for f in extra)])
+    recipe = "\n".join([LIBRARY_FORMAT, *functions, _oracle(nlp).serialize(), *(f.serialize() for f in extra)])
     source = lambda: _generate(nlp, extra, exact_hessian)  # noqa: E731 (called only when the library is built)
-    return compile_source(name, source, NLP_FLAGS, use_cache=use_cache, identity=identity)
+    return compile_source(name, source, NLP_FLAGS, use_cache=use_cache, recipe=recipe)
 
 
 def load_nlp(library: Path, name: str, options: dict, extra=()) -> tuple[ca.Function, tuple]:

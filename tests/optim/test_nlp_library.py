@@ -152,8 +152,8 @@ def test_the_library_is_found_from_the_graph_rebuilt_when_damaged_and_new_when_t
     assert is_verified(library)
 
 
-def test_a_generated_source_needs_an_identity():
-    with pytest.raises(TypeError, match="identity"):
+def test_a_generated_source_needs_a_recipe():
+    with pytest.raises(TypeError, match="recipe"):
         compile_source("cfb_test_lazy", lambda: "int f(void) { return 0; }")
 
 
