@@ -323,7 +323,7 @@ class BatchEvaluator:
         vectors = -(-n // width)
         edges = [min(n, (k * vectors // self.threads) * width) for k in range(self.threads)] + [n]
         jobs = [self._pool.submit(run, lo, hi) for lo, hi in zip(edges[:-2], edges[1:-1])]
-        run(edges[-2], edges[-1])  # the calling thread, which starts first, takes the last (largest) block
+        run(edges[-2], edges[-1])  # the calling thread, which starts first, takes the last block (the larger of 2)
         for job in jobs:
             job.result()
 
